@@ -29,14 +29,20 @@ Discretization (``method``):
   differentiator for ``n >= 2``;
 * ``"euler"``: plain explicit Euler (identical to "taylor" for ``n = 1``).
 
-The measurement is zero-order held over each sampling interval (Levant's
-sampling model); ``substeps`` > 1 integrates that interval in sub-steps.
+With ``substeps = 1`` (default) the measurement is held over the sampling
+interval (Levant's sampling model).  ``substeps`` > 1 integrates the interval
+in sub-steps with the measurement interpolated linearly between the previous
+and the new sample.  The interpolation error is O(dt^2), so this helps the
+top derivative for ``n <= 2`` (n = 1 at 50 Hz: |z_1 - f'| drops about 4x with
+16 sub-steps) but hurts the low derivatives for ``n >= 3``: keep 1 there.
 
 Timing: ``reset(f0)`` consumes the first sample; ``step(f_meas, dt)`` is
 called at ``t_k`` with ``dt = t_k - t_{k-1}``.  It advances the state over
 ``[t_{k-1}, t_k)`` with the previous sample and returns ``(z_0, ..., z_n)`` at
-``t_k``, the estimates of ``f, f', ..., f^(n)``; ``f_meas`` is stored and
-used on the next interval.  Plain floats, no numpy.
+``t_k``, the estimates of ``f, f', ..., f^(n)``.  With one sub-step the new
+sample only enters on the next interval (the explicit Euler recursion
+``z(t_k) = z(t_{k-1}) + dt*v(z(t_{k-1}), f(t_{k-1}))``); with sub-steps it
+enters through the interpolation.  Plain floats, no numpy.
 """
 
 from __future__ import annotations
@@ -126,9 +132,10 @@ class LevantDifferentiator:
         expo = self._expo
         taylor = self.method == "taylor" and n >= 2
         fact = self._fact
-        f = self.f_prev
-        for _ in range(nsub):
-            prev = f
+        f0 = self.f_prev
+        df = (f_meas - f0) / nsub
+        for j in range(nsub):
+            prev = f0 + df * j
             for i in range(n):
                 e = z[i] - prev
                 corr = kap[i] * abs(e) ** expo[i]
