@@ -273,6 +273,31 @@ class CosineGust:
         return 2.0 * self.ramp_s + self.hold_s if self.t_trigger_s is not None else 0.0
 
 
+# ---------------------------------------------------------------------------- imposed alpha
+
+
+def alpha_imposing_down_gust_fps(u_fps: float, w_fps: float, theta_deg: float, phi_deg: float,
+                                 alpha_deg: float) -> float:
+    """NED-down gust that makes the angle of attack ``alpha_deg`` (the seed chapter's "severe
+    head-wind gust simulated by artificially imposing a 25 deg angle of attack").
+
+    ``u_fps``, ``w_fps``: body-axis velocity relative to the air *without* this gust (if the
+    previous step's gust g is still in JSBSim's ``velocities/u-aero-fps`` / ``w-aero-fps``, remove
+    it first: u0 = u - g sin(theta), w0 = w + g cos(phi) cos(theta)). A down gust g adds -g times
+    the body image of the down axis, (-sin theta, sin phi cos theta, cos phi cos theta), to the
+    air-relative velocity, so tan(alpha) = (w0 - g cphi ctheta) / (u0 + g stheta) gives
+        g = (w0 - u0 tan(alpha)) / (cos(phi) cos(theta) + tan(alpha) sin(theta)).
+    Negative g is an updraft. Write it to ``atmosphere/gust-down-fps`` while the event is active.
+    """
+    ta = math.tan(math.radians(alpha_deg))
+    th, ph = math.radians(theta_deg), math.radians(phi_deg)
+    den = math.cos(ph) * math.cos(th) + ta * math.sin(th)
+    if abs(den) < 1e-6:
+        raise ValueError(f"alpha_deg = {alpha_deg} cannot be imposed by a vertical gust at theta_deg = "
+                         f"{theta_deg}, phi_deg = {phi_deg} (the down axis lies in the target direction)")
+    return (w_fps - u_fps * ta) / den
+
+
 # ---------------------------------------------------------------------------- combined field
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from flightctl import PROJECT_ROOT, SCENARIO_DIR
+from flightctl.runway import RUNWAYS
 from flightctl.scenario import (
     AlphaImposedEvent,
     CosineGustEvent,
@@ -67,7 +68,7 @@ def test_required_cases_are_shipped():
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_scenario_loads(name):
-    sc = load_scenario(name, known_runways=["KSC15"])
+    sc = load_scenario(name, known_runways=RUNWAYS)  # the runway catalogue knows every shipped id
     assert isinstance(sc, Scenario)
     assert sc.name == name
     assert sc.description.strip() and sc.verifies.strip()

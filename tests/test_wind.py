@@ -16,6 +16,7 @@ from flightctl.wind import (
     CosineGust,
     LogLawShear,
     WindField,
+    alpha_imposing_down_gust_fps,
     cosine_gust_durations_s,
     dryden_low_altitude_sigmas_fps,
     log_law_wind_fps,
@@ -24,6 +25,7 @@ from flightctl.wind import (
     runway_axes_to_ned,
     turbulence_properties,
 )
+from flightctl.runway import RUNWAYS
 from flightctl.scenario import load_scenario
 
 # ---------------------------------------------------------------- steady wind
@@ -64,7 +66,7 @@ def test_wind_field_steady_plus_shear():
 
 def test_wind_field_from_scenario_runway_relative():
     # crosswind-20kt: 20 kt from 90 deg right of the runway heading; a headwind component of zero
-    rwy_hdg = 144.0
+    rwy_hdg = RUNWAYS["KSC15"].heading_true_deg
     f = WindField.from_spec(load_scenario("crosswind-20kt").wind, rwy_hdg)
     n, e = f.steady_n_fps, f.steady_e_fps
     a = math.radians(rwy_hdg)
@@ -217,3 +219,23 @@ def test_scenario_event_builds_gust():
     (ev,) = load_scenario("cosine-vertical").events
     g = ev.make_gust(144.0)
     assert g.axis == "vertical" and g.h_start_ft == 5000.0 and g.amplitude_fps == 30.0
+
+
+# ---------------------------------------------------------------- imposed alpha
+
+
+def test_alpha_imposing_gust_level_hand_case():
+    # level, wings level, u = 500 ft/s, w = 0: alpha = 25 deg needs an updraft of 500 tan 25 = 233.15 ft/s
+    g = alpha_imposing_down_gust_fps(500.0, 0.0, 0.0, 0.0, 25.0)
+    assert g == pytest.approx(-500.0 * math.tan(math.radians(25.0)), rel=1e-12)
+    assert g == pytest.approx(-233.154, abs=1e-3)
+
+
+@pytest.mark.parametrize("theta,phi,u,w", [(10.0, 0.0, 600.0, 40.0), (-15.0, 35.0, 450.0, 60.0), (5.0, -60.0, 700.0, -20.0)])
+def test_alpha_imposing_gust_round_trip(theta, phi, u, w):
+    # apply the gust through the body image of the NED down axis and recompute alpha = atan(w/u)
+    g = alpha_imposing_down_gust_fps(u, w, theta, phi, 25.0)
+    th, ph = math.radians(theta), math.radians(phi)
+    u1 = u - g * (-math.sin(th))
+    w1 = w - g * (math.cos(ph) * math.cos(th))
+    assert math.degrees(math.atan2(w1, u1)) == pytest.approx(25.0, abs=1e-9)
