@@ -328,8 +328,18 @@ class _Ctx:
         self.label = label
         self.origins = origins or {}
 
+    def where(self, key: str) -> str:
+        """The file that supplied ``key`` (or its closest enclosing key), else this file."""
+        parts = key.split(".") if key else []
+        while parts:
+            k = ".".join(parts)
+            if k in self.origins:
+                return self.origins[k]
+            parts.pop()
+        return self.label
+
     def err(self, key: str, msg: str) -> ScenarioError:
-        where = self.origins.get(key, self.label)
+        where = self.where(key)
         return ScenarioError(f"{where}: {key} {msg}" if key else f"{where}: {msg}")
 
 

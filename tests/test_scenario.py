@@ -286,6 +286,15 @@ def test_base_inheritance_merges_tables_and_attributes_errors(tmp_path):
     assert str(info.value).startswith(f"{tmp_path / 'badparent.toml'}: initial.gamma_deg = -60.0")
 
 
+def test_inherited_event_error_names_the_base_file(tmp_path):
+    bad = '\n[[events]]\nkind = "alpha_imposed"\nt_start_s = 185.0\nduration_s = 99.0\nalpha_deg = 25.0\n'
+    write(tmp_path, VALID + bad, "evbase")
+    kid = write(tmp_path, 'base = "evbase"\ndescription = "c"\nverifies = "v"\n', "evkid")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(kid)
+    assert str(info.value) == f"{tmp_path / 'evbase.toml'}: events.0.duration_s = 99.0 is out of range (0, 60]"
+
+
 def test_base_cycle_and_missing_base(tmp_path):
     write(tmp_path, 'base = "b"\ndescription = "a"\nverifies = "v"\n', "a")
     write(tmp_path, 'base = "a"\ndescription = "b"\nverifies = "v"\n', "b")
