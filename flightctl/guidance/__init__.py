@@ -1,0 +1,120 @@
+"""TAEM and approach/landing guidance for the HL-20 (pure computation: no jsbsim, no I/O).
+
+How the flight loop calls it
+----------------------------
+    g = Guidance()
+    g.reset(state)                 # at the TAEM interface
+    every simulation frame:
+        cmd = g.step(state)        # returns a GuidanceCommand
+Guidance runs at its own, phase-dependent rate (``rate_hz``: 2 Hz in TAEM, 10 Hz in approach and
+landing).  ``step`` may be called every frame: when ``needs_update(state.t_s)`` is False it returns
+the held command (zero-order hold) unchanged; otherwise it computes a new one.  A caller that
+prefers to schedule itself calls ``step`` only when ``needs_update`` is True - the result is the
+same.  All internal rate limits and integrators use dt from successive update times (state.t_s).
+The command object returned is owned by the guidance and reused (no allocation per step).
+
+Phases (GuidanceCommand.phase indexes PHASE_NAMES):
+  0 S_TURN, 1 ACQUISITION, 2 HEADING_ALIGNMENT, 3 PREFINAL      (TAEM, 2 Hz)
+  4 OUTER_GLIDESLOPE, 5 PREFLARE, 6 INNER_GLIDESLOPE, 7 FINAL_FLARE, 8 ROLLOUT  (A/L, 10 Hz)
+"""
+
+from __future__ import annotations
+
+import math
+
+from flightctl.guidance import profiles
+from flightctl.guidance.autoland import AutolandGuidance
+from flightctl.guidance.taem import PH_PREFINAL, TaemGuidance
+from flightctl.state import GuidanceCommand, VehicleState
+
+PHASE_NAMES = [
+    "S_TURN",
+    "ACQUISITION",
+    "HEADING_ALIGNMENT",
+    "PREFINAL",
+    "OUTER_GLIDESLOPE",
+    "PREFLARE",
+    "INNER_GLIDESLOPE",
+    "FINAL_FLARE",
+    "ROLLOUT",
+]
+TAEM_RATE_HZ = 2.0
+AL_RATE_HZ = 10.0
+_AL_FIRST_PHASE = 4
+
+__all__ = ["PHASE_NAMES", "Guidance", "TAEM_RATE_HZ", "AL_RATE_HZ", "profiles"]
+
+
+class Guidance:
+    """TAEM + autoland guidance.  reset(state) then step(state) -> GuidanceCommand."""
+
+    def __init__(self, hac_side: int | None = None, taem_rate_hz: float = TAEM_RATE_HZ,
+                 al_rate_hz: float = AL_RATE_HZ):
+        if hac_side not in (None, 1, -1):
+            raise ValueError(f"Guidance: hac_side={hac_side!r} not in (None, +1 right, -1 left)")
+        if not (0.1 <= taem_rate_hz <= 100.0 and 0.1 <= al_rate_hz <= 100.0):
+            raise ValueError("Guidance: rates must lie in [0.1, 100] Hz")
+        self.taem = TaemGuidance(side=hac_side)
+        self.al = AutolandGuidance()
+        self.taem_rate_hz = taem_rate_hz
+        self.al_rate_hz = al_rate_hz
+        self.cmd = GuidanceCommand()
+        self.t_last = None
+        self.phase = 1
+
+    @property
+    def rate_hz(self) -> float:
+        """Update rate of the current phase."""
+        return self.al_rate_hz if self.phase >= _AL_FIRST_PHASE else self.taem_rate_hz
+
+    def reset(self, state: VehicleState | None = None) -> None:
+        self.taem.reset()
+        self.al.reset()
+        self.cmd = GuidanceCommand(nz_cmd_g=1.0, phase=1)
+        self.t_last = None
+        self.phase = 1
+        if state is not None:
+            self.taem.side = self.taem.forced_side or self.taem.choose_side(state)
+
+    def needs_update(self, t_s: float) -> bool:
+        """True when a new command is due at time t_s (1/rate_hz after the last update)."""
+        return self.t_last is None or t_s >= self.t_last + 1.0 / self.rate_hz - 1e-6
+
+    @property
+    def hac_side(self) -> int:
+        return self.taem.side
+
+    def _al_ready(self, s: VehicleState) -> bool:
+        g = self.al.geom
+        if s.h_rwy_ft < profiles.H_AL_FORCE_FT:
+            return True
+        if s.h_rwy_ft > profiles.H_AL_MAX_FT:
+            return False
+        dh = s.h_rwy_ft - g.ogs_height_ft(s.x_rwy_ft)
+        dgam = s.gamma_deg + g.gamma_ogs_deg
+        return (abs(s.y_rwy_ft) < profiles.Y_AL_WINDOW_FT and abs(dh) < profiles.H_AL_WINDOW_FT
+                and abs(dgam) < profiles.GAMMA_AL_WINDOW_DEG)
+
+    def step(self, state: VehicleState) -> GuidanceCommand:
+        if not self.needs_update(state.t_s):
+            return self.cmd
+        self.t_last = state.t_s
+        c = self.cmd
+        if self.phase < _AL_FIRST_PHASE:
+            nz, phi, sb, ph = self.taem.step(state)
+            if ph == PH_PREFINAL and self._al_ready(state):
+                self.phase = _AL_FIRST_PHASE
+                self.al.reset()
+                self.al.sb_cmd = sb
+                self.al.dnz = nz - math.cos(math.radians(state.gamma_deg)) / max(
+                    math.cos(math.radians(state.phi_deg)), 0.5)
+            else:
+                self.phase = ph
+                c.nz_cmd_g, c.phi_cmd_deg, c.speedbrake_cmd_deg = nz, phi, sb
+                c.gear_down, c.r_cmd_dps, c.phase = False, 0.0, ph
+                return c
+        nz, phi, sb, gear, ph = self.al.step(state)
+        self.phase = ph
+        c.nz_cmd_g, c.phi_cmd_deg, c.speedbrake_cmd_deg = nz, phi, sb
+        c.gear_down, c.r_cmd_dps, c.phase = gear, 0.0, ph
+        return c

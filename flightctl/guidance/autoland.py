@@ -1,0 +1,130 @@
+"""Approach and landing guidance for the HL-20: outer glideslope, preflare, inner glideslope,
+final flare, rollout.
+
+Pure computation, called by flightctl.guidance.Guidance at AL_RATE_HZ; rate limits use the
+difference of successive state.t_s.
+
+Vertical: the height reference h_ref(x) of flightctl.guidance.geometry.ApproachGeometry (value and
+slope continuous from the OGS through the preflare circle to the IGS) is tracked with
+  dnz = vx^2 h''(x)/g + K_HDOT (dh/dx vx - hdot) + K_H (h_ref - h) + K_I int(h_ref - h)
+about the equilibrium cos(gamma)/cos(phi), limited to +/-DNZ_MAX_AL_G and rate limited.  Below the
+flare height the sink law hdot_ref = -(s_td + (h - h_td)/tau) takes over (its time derivative is the
+feed-forward).  Speedbrake: on the OGS it holds KEAS_OGS (proportional + integral on the EAS
+error); from the preflare on it follows the nominal deceleration keas_ref(h) about SB_FINAL_DEG,
+capped at SB_MAX_LANDING_DEG (trim limit at high alpha).  Gear down below H_GEAR_FT.
+Lateral: phi = -K_Y (y + T_Y ydot), limited to PHI_MAX_AL_DEG (PHI_MAX_FLARE_DEG in the flare).
+"""
+
+from __future__ import annotations
+
+import math
+
+from flightctl.guidance import profiles as pr
+from flightctl.guidance.geometry import ApproachGeometry
+
+G = 32.174
+PH_OGS, PH_PREFLARE, PH_IGS, PH_FLARE, PH_ROLLOUT = 4, 5, 6, 7, 8
+
+
+def _clamp(v, lo, hi):
+    return lo if v < lo else hi if v > hi else v
+
+
+def default_geometry() -> ApproachGeometry:
+    return ApproachGeometry(
+        gamma_ogs_deg=pr.GAMMA_OGS_DEG, x_aim_ogs_ft=pr.X_AIM_OGS_FT,
+        gamma_igs_deg=pr.GAMMA_IGS_DEG, x_aim_igs_ft=pr.X_AIM_IGS_FT,
+        r_preflare_ft=pr.R_PREFLARE_FT, h_flare_ft=pr.H_FLARE_FT, sink_td_fps=pr.SINK_TD_FPS,
+        v_flare_fps=pr.V_FLARE_FPS, h_td_ft=pr.H_CG_TOUCHDOWN_FT)
+
+
+class AutolandGuidance:
+    def __init__(self, geometry: ApproachGeometry | None = None):
+        self.geom = geometry or default_geometry()
+        self.reset()
+
+    def reset(self) -> None:
+        self.phase = PH_OGS
+        self.t_prev = None
+        self.dnz = 0.0
+        self.h_int = 0.0
+        self.sb_int = 0.0
+        self.sb_cmd = pr.SB_NOM_OGS_DEG
+        self.gear_down = False
+        self.h_ref_ft = 0.0
+        self.hdot_ref_fps = 0.0
+
+    def step(self, s) -> tuple[float, float, float, bool, int]:
+        """Returns (nz_cmd_g, phi_cmd_deg, speedbrake_cmd_deg, gear_down, phase)."""
+        g = self.geom
+        dt = 0.0 if self.t_prev is None else max(s.t_s - self.t_prev, 0.0)
+        self.t_prev = s.t_s
+        x, h = s.x_rwy_ft, s.h_rwy_ft
+        vx = max(s.vx_rwy_fps, 1.0)
+        if s.wow or h <= g.h_td_ft:
+            self.phase = PH_ROLLOUT
+        # phase from the geometry (never goes back)
+        if self.phase != PH_ROLLOUT:
+            seg = g.segment(x)
+            ph = PH_OGS + min(seg, 2)
+            if h <= g.h_flare_ft or seg == 3:
+                ph = PH_FLARE
+            self.phase = max(self.phase, ph)
+        if h < pr.H_GEAR_FT:
+            self.gear_down = True
+
+        # ---------------------------------------------------------------- vertical
+        h_ref, dhdx, d2hdx2 = g.reference(x)
+        if self.phase == PH_ROLLOUT:
+            self.dnz = 0.0
+            return 1.0, 0.0, 0.0, self.gear_down, self.phase
+        if self.phase == PH_FLARE:
+            hdot_ref = g.flare_hdot_ref_fps(h)
+            h_ref = h
+            ff = -s.hdot_fps / g.tau_flare_s / G
+            dnz = ff + pr.K_HDOT_FLARE * (hdot_ref - s.hdot_fps)
+        else:
+            hdot_ref = dhdx * vx
+            ff = vx * vx * d2hdx2 / G
+            herr = h_ref - h
+            if dt > 0.0:
+                self.h_int = _clamp(self.h_int + herr * dt, -pr.H_INT_MAX_FT_S, pr.H_INT_MAX_FT_S)
+            dnz = ff + pr.K_HDOT_AL * (hdot_ref - s.hdot_fps) + pr.K_H_AL * herr + pr.KI_H_AL * self.h_int
+        self.h_ref_ft, self.hdot_ref_fps = h_ref, hdot_ref
+        dnz = _clamp(dnz, -pr.DNZ_MAX_AL_G, pr.DNZ_MAX_AL_G)
+        if dt > 0.0:
+            lim = pr.DNZ_RATE_AL_GPS * dt
+            dnz = _clamp(dnz, self.dnz - lim, self.dnz + lim)
+        self.dnz = dnz
+        gam = math.radians(s.gamma_deg)
+        cphi = max(math.cos(math.radians(s.phi_deg)), 0.5)
+        nz = _clamp(math.cos(gam) / cphi + dnz, pr.NZ_MIN_G, pr.NZ_MAX_G)
+
+        # ----------------------------------------------------------------- lateral
+        phi = -pr.K_Y_AL * (s.y_rwy_ft + pr.T_Y_AL_S * s.vy_rwy_fps)
+        lim = pr.PHI_MAX_FLARE_DEG if self.phase == PH_FLARE else (
+            pr.PHI_MAX_AL_HIGH_DEG if h > pr.H_PHI_LIMIT_FT else pr.PHI_MAX_AL_DEG)
+        phi = _clamp(phi, -lim, lim)
+
+        # -------------------------------------------------------------- speedbrake
+        if self.phase == PH_OGS:
+            err = s.keas_kt - pr.KEAS_OGS_KT
+            target_base = pr.SB_NOM_OGS_DEG
+            kp, ki, sb_max = pr.K_SB_KEAS, pr.KI_SB_KEAS, pr.SB_MAX_DEG
+        else:
+            err = s.keas_kt - pr.keas_reference_kt(h)
+            target_base = pr.SB_FINAL_DEG
+            kp, ki, sb_max = pr.K_SB_KEAS_FINAL, 0.0, pr.SB_MAX_LANDING_DEG
+            if self.phase == PH_FLARE:
+                sb_max = pr.SB_MAX_FLARE_DEG
+        sb_p = target_base + kp * err
+        if dt > 0.0 and ki > 0.0:
+            trial = sb_p + self.sb_int
+            if 0.0 < trial < sb_max or trial * err < 0.0:
+                self.sb_int = _clamp(self.sb_int + ki * err * dt, -sb_max, sb_max)
+        sb = _clamp(sb_p + (self.sb_int if self.phase == PH_OGS else 0.0), 0.0, sb_max)
+        if dt > 0.0:
+            lim = pr.SB_RATE_DPS * dt
+            sb = _clamp(sb, self.sb_cmd - lim, self.sb_cmd + lim)
+        self.sb_cmd = sb
+        return nz, phi, sb, self.gear_down, self.phase

@@ -1,0 +1,140 @@
+"""HL-20 guidance constants and reference profiles (energy and altitude versus range-to-go).
+
+Every number here is derived in docs/guidance.md; the tables in the GENERATED block are written by
+``python tools/derive_guidance.py derive`` from the committed trimmed polar
+(flightctl/data/hl20_trim_polar.json).  Units are in every name; range-to-go (rtg) is the predicted
+ground-track length to the runway threshold (straight leg + spiral arc + final).
+"""
+
+from __future__ import annotations
+
+import bisect
+
+# ------------------------------------------------------------------------- vehicle facts
+WEIGHT_LB = 19100.0
+S_REF_FT2 = 286.45
+H_CG_TOUCHDOWN_FT = 5.0  # CG height above the runway with the main gear on the ground (assumed)
+
+# ------------------------------------------------------------------ approach and landing
+GAMMA_OGS_DEG = 21.0  # outer glideslope: 300 KEAS steady glide with 1/3 speedbrake (docs 3.2)
+X_AIM_OGS_FT = -6500.0  # OGS aim point (before the threshold)
+KEAS_OGS_KT = 300.0
+SB_NOM_OGS_DEG = 20.0
+R_PREFLARE_FT = 20000.0  # circular pull-up, ~0.4 g incremental at 300 KEAS
+GAMMA_IGS_DEG = 1.5
+X_AIM_IGS_FT = 1000.0
+H_FLARE_FT = 60.0
+SINK_TD_FPS = 2.5
+V_FLARE_FPS = 370.0  # design ground speed in the flare (about 219 KEAS)
+H_GEAR_FT = 300.0
+SB_FINAL_DEG = 10.0
+SB_MAX_LANDING_DEG = 30.0  # wing-flap trim limit at alpha 12-18 deg (docs 2.3)
+SB_MAX_FLARE_DEG = 15.0
+SB_RATE_DPS = 10.0
+
+# A/L interface: TAEM prefinal hands over below H_AL_MAX_FT inside the windows, always below H_AL_FORCE_FT
+H_AL_MAX_FT = 12000.0
+H_AL_FORCE_FT = 5000.0
+Y_AL_WINDOW_FT = 1000.0
+H_AL_WINDOW_FT = 1000.0
+GAMMA_AL_WINDOW_DEG = 4.0
+
+# vertical law on the glideslopes (per Shuttle autoland structure, re-tuned)
+K_HDOT_AL = 0.024  # g per ft/s of sink-rate error
+K_H_AL = 0.0048  # g per ft of height error
+KI_H_AL = 0.0002  # g per ft*s
+H_INT_MAX_FT_S = 1000.0
+K_HDOT_FLARE = 0.05
+DNZ_MAX_AL_G = 1.0
+DNZ_RATE_AL_GPS = 0.5
+NZ_MIN_G = 0.0
+NZ_MAX_G = 2.5
+
+# lateral law in A/L
+K_Y_AL = 0.07  # deg per ft of (y + T_Y ydot)
+T_Y_AL_S = 10.0
+PHI_MAX_AL_HIGH_DEG = 45.0
+PHI_MAX_AL_DEG = 20.0
+PHI_MAX_FLARE_DEG = 5.0
+H_PHI_LIMIT_FT = 7500.0
+
+# speedbrake law in A/L
+K_SB_KEAS = 1.5  # deg per kt of EAS error on the OGS
+KI_SB_KEAS = 0.1  # deg per kt*s
+K_SB_KEAS_FINAL = 1.0
+
+# ------------------------------------------------------------------------------- TAEM
+HAC_RF_FT = 14000.0
+HAC_K_FTPDEG2 = 0.07
+X_HAC_EXIT_FT = -38000.0
+HAC_CAPTURE_FACTOR = 1.1
+PREFINAL_TURN_DEG = 5.0
+
+K_HDOT_TAEM = 0.01  # g per ft/s
+K_H_TAEM = 0.001  # g per ft
+DNZ_MAX_TAEM_G = 0.5
+DNZ_RATE_TAEM_GPS = 0.1
+QBAR_MIN_PSF = 130.0
+QBAR_MAX_PSF = 340.0
+K_QBAR_LIM = 0.01  # g per psf beyond the qbar limits
+
+K_PHI_ACQ = 2.5
+PHI_MAX_ACQ_DEG = 50.0
+PHI_MAX_STURN_DEG = 50.0
+PHI_MAX_HAC_DEG = 60.0
+PHI_MAX_PF_DEG = 30.0
+PHI_MAX_SUPERSONIC_DEG = 30.0
+PHI_RATE_MAX_DPS = 10.0
+K_PHI_HAC_R = 0.005
+K_PHI_HAC_RDOT = 0.2
+K_PHI_PF_Y = 0.04
+K_PHI_PF_YDOT = 0.4
+
+SB_NOM_TAEM_DEG = 20.0
+SB_MAX_DEG = 60.0
+K_SB_E = 0.002  # deg per ft of energy error
+KI_SB_E = 0.00002  # deg per ft*s
+K_SB_QBAR = 0.5  # deg per psf above QBAR_MAX_PSF
+
+STURN_MIN_RTG_FT = 120000.0
+STURN_EXIT_FRACTION = 0.3
+STURN_MAX_HEADING_DEG = 80.0
+
+# BEGIN GENERATED (tools/derive_guidance.py derive) -------------------------------------
+RTG_FT = (0.0, 38000.0, 100000.0, 200000.0, 300000.0, 400000.0)
+E_NOM_FT = (0.0, 17800.0, 35000.0, 70000.0, 120000.0, 170000.0)
+E_STURN_DELTA_FT = (0.0, 3000.0, 8000.0, 15000.0, 20000.0, 25000.0)
+H_REF_FT = (0.0, 12000.0, 27000.0, 48000.0, 68000.0, 85000.0)
+KEAS_REF_H_FT = (0.0, 50.0, 300.0, 2000.0)
+KEAS_REF_KT = (195.0, 215.0, 250.0, 300.0)
+# END GENERATED ----------------------------------------------------------------------
+
+
+def _interp(xs, ys, x):
+    if x <= xs[0]:
+        return ys[0], (ys[1] - ys[0]) / (xs[1] - xs[0])
+    if x >= xs[-1]:
+        return ys[-1], (ys[-1] - ys[-2]) / (xs[-1] - xs[-2])
+    i = bisect.bisect_right(xs, x) - 1
+    sl = (ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i])
+    return ys[i] + sl * (x - xs[i]), sl
+
+
+def energy_nominal_ft(rtg_ft: float) -> float:
+    """Nominal energy per weight E/W = h + V^2/(2g) (ft) at range-to-go rtg_ft."""
+    return _interp(RTG_FT, E_NOM_FT, rtg_ft)[0]
+
+
+def energy_sturn_delta_ft(rtg_ft: float) -> float:
+    """Energy above nominal beyond which the S-turn is flown (the full-speedbrake line)."""
+    return _interp(RTG_FT, E_STURN_DELTA_FT, rtg_ft)[0]
+
+
+def altitude_reference(rtg_ft: float) -> tuple[float, float]:
+    """(h_ref ft, dh_ref/drtg) at range-to-go rtg_ft."""
+    return _interp(RTG_FT, H_REF_FT, rtg_ft)
+
+
+def keas_reference_kt(h_ft: float) -> float:
+    """Nominal KEAS from the preflare to touchdown versus height (the deceleration profile)."""
+    return _interp(KEAS_REF_H_FT, KEAS_REF_KT, h_ft)[0]

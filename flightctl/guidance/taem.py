@@ -1,0 +1,184 @@
+"""TAEM guidance for the HL-20: S-turn, acquisition, heading alignment (spiral HAC), prefinal.
+
+Pure computation.  Called by flightctl.guidance.Guidance at TAEM_RATE_HZ; every rate limit uses
+dt = difference of successive state.t_s.
+
+Vertical channel (all phases): normal-load-factor increment about the 1-g equilibrium
+cos(gamma)/cos(phi), from the altitude reference h_ref(rtg) along the predicted ground track:
+  dnz = K_HDOT (hdot_ref - hdot) + K_H (h_ref - h),  hdot_ref = -dh_ref/drtg * V_ground
+bounded by +/-DNZ_MAX, by the dynamic-pressure limits (below QBAR_MIN the upper bound becomes
+negative: dive; above QBAR_MAX the lower bound becomes positive: pull up) and rate limited.
+Speedbrake: SB_NOM + K_SB_E (E - E_nom(rtg)) + integral; full open in the S-turn.
+Lateral: acquisition 2.5 deg/deg of heading error to the HAC tangent (limit 50 deg); heading
+alignment: feed-forward atan(V^2/(g R)) + 0.005 deg/ft radial error + 0.2 deg/(ft/s) radial-rate
+error (limit 60 deg); prefinal 0.04 deg/ft + 0.4 deg/(ft/s) of lateral offset (limit 30 deg).
+"""
+
+from __future__ import annotations
+
+import math
+
+from flightctl.guidance import geometry as geo
+from flightctl.guidance import profiles as pr
+
+G = 32.174
+R2D = 180.0 / math.pi
+
+PH_STURN, PH_ACQ, PH_HAC, PH_PREFINAL = 0, 1, 2, 3
+
+
+def _clamp(v, lo, hi):
+    return lo if v < lo else hi if v > hi else v
+
+
+class TaemGuidance:
+    def __init__(self, x_hac_exit_ft: float = pr.X_HAC_EXIT_FT, rf_ft: float = pr.HAC_RF_FT,
+                 k_ftpdeg2: float = pr.HAC_K_FTPDEG2, side: int | None = None):
+        self.x_exit = x_hac_exit_ft
+        self.rf = rf_ft
+        self.k = k_ftpdeg2
+        self.forced_side = side
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        self.side = self.forced_side or 0
+        self.phase = PH_ACQ
+        self.turn_deg = 0.0
+        self.rtg_ft = 0.0
+        self.dnz = 0.0
+        self.phi_cmd = 0.0
+        self.sb_int = 0.0
+        self.sturn_dir = 0
+        self.e_err_ft = 0.0
+        self.h_ref_ft = 0.0
+        self.t_prev = None
+
+    @property
+    def center(self) -> tuple[float, float]:
+        return self.x_exit, self.side * self.rf
+
+    def predicted_rtg(self, x: float, y: float, side: int) -> tuple[float, geo.HacTangent]:
+        t = geo.hac_tangent(x, y, self.x_exit, side * self.rf, side, self.rf, self.k)
+        return t.leg_ft + geo.hac_arc_ft(t.turn_deg, self.rf, self.k) - self.x_exit, t
+
+    def choose_side(self, s) -> int:
+        """HAC side from geometry and energy: the side whose predicted ground track needs the
+        energy closest to the vehicle's (a deficit weighted 3x: excess can be dissipated)."""
+        e = s.h_rwy_ft + s.vtas_fps ** 2 / (2 * G)
+        best, best_cost = 1, None
+        for side in (1, -1):
+            rtg, _ = self.predicted_rtg(s.x_rwy_ft, s.y_rwy_ft, side)
+            de = e - pr.energy_nominal_ft(rtg)
+            cost = de if de > 0 else -3.0 * de
+            if best_cost is None or cost < best_cost:
+                best, best_cost = side, cost
+        return best
+
+    # ------------------------------------------------------------------- step
+    def step(self, s) -> tuple[float, float, float, int]:
+        """Returns (nz_cmd_g, phi_cmd_deg, speedbrake_cmd_deg, phase)."""
+        dt = 0.0 if self.t_prev is None else max(s.t_s - self.t_prev, 0.0)
+        self.t_prev = s.t_s
+        if self.side == 0:
+            self.side = self.choose_side(s)
+        x, y = s.x_rwy_ft, s.y_rwy_ft
+        vx, vy = s.vx_rwy_fps, s.vy_rwy_fps
+        vg = max(math.hypot(vx, vy), 1.0)
+        track = math.degrees(math.atan2(vy, vx))
+        xc, yc = self.center
+        side = self.side
+        energy = s.h_rwy_ft + s.vtas_fps ** 2 / (2 * G)
+
+        # ---------------------------------------------------------- lateral + phase
+        if self.phase in (PH_ACQ, PH_STURN):
+            rtg, tan = self.predicted_rtg(x, y, side)
+            self.rtg_ft = rtg
+            self.turn_deg = tan.turn_deg
+            e_nom = pr.energy_nominal_ft(rtg)
+            de = energy - e_nom
+            herr = geo.wrap180(tan.psi_t_deg - track)
+            d_c = math.hypot(x - xc, y - yc)
+            if self.phase == PH_ACQ:
+                if de > pr.energy_sturn_delta_ft(rtg) and rtg > pr.STURN_MIN_RTG_FT and tan.turn_deg < 300.0:
+                    self.phase = PH_STURN
+                    self.sturn_dir = -1 if herr > 0 else 1
+                    if abs(herr) < 5.0:
+                        self.sturn_dir = -side
+            elif de < pr.STURN_EXIT_FRACTION * pr.energy_sturn_delta_ft(rtg) or rtg < pr.STURN_MIN_RTG_FT:
+                self.phase = PH_ACQ
+            if self.phase == PH_STURN:
+                phi = self.sturn_dir * pr.PHI_MAX_STURN_DEG
+                if abs(herr) > pr.STURN_MAX_HEADING_DEG:
+                    phi = 0.0
+            else:
+                phi = _clamp(pr.K_PHI_ACQ * herr, -pr.PHI_MAX_ACQ_DEG, pr.PHI_MAX_ACQ_DEG)
+            if self.phase == PH_ACQ and (d_c < pr.HAC_CAPTURE_FACTOR * tan.radius_ft or tan.inside):
+                self.phase = PH_HAC
+                psi_c = geo.hac_tangent_heading_deg(x, y, xc, yc, side)
+                self.turn_deg = tan.turn_deg if not tan.inside else geo.turn_remaining_deg(psi_c, side)
+        if self.phase == PH_HAC:
+            psi_c = geo.hac_tangent_heading_deg(x, y, xc, yc, side)
+            raw = geo.turn_remaining_deg(psi_c, side)
+            # unwrap: the turn remaining changes continuously
+            d = geo.wrap180(raw - self.turn_deg)
+            self.turn_deg = max(self.turn_deg + d, 0.0)
+            th = self.turn_deg
+            r_ref = geo.hac_radius_ft(th, self.rf, self.k)
+            r = max(math.hypot(x - xc, y - yc), 1.0)
+            rdot = ((x - xc) * vx + (y - yc) * vy) / r
+            rdot_ref = -2.0 * self.k * th * vg / r_ref * R2D
+            ff = math.degrees(math.atan(vg * vg / (G * r_ref)))
+            phi = side * (ff + pr.K_PHI_HAC_R * (r - r_ref) + pr.K_PHI_HAC_RDOT * (rdot - rdot_ref))
+            phi = _clamp(phi, -pr.PHI_MAX_HAC_DEG, pr.PHI_MAX_HAC_DEG)
+            self.rtg_ft = geo.hac_arc_ft(th, self.rf, self.k) - self.x_exit
+            if th < pr.PREFINAL_TURN_DEG:
+                self.phase = PH_PREFINAL
+        if self.phase == PH_PREFINAL:
+            phi = -(pr.K_PHI_PF_Y * y + pr.K_PHI_PF_YDOT * vy)
+            phi = _clamp(phi, -pr.PHI_MAX_PF_DEG, pr.PHI_MAX_PF_DEG)
+            self.rtg_ft = max(-x, 0.0)
+        if s.mach > 1.0:
+            phi = _clamp(phi, -pr.PHI_MAX_SUPERSONIC_DEG, pr.PHI_MAX_SUPERSONIC_DEG)
+        # bank rate limit
+        if dt > 0.0:
+            lim = pr.PHI_RATE_MAX_DPS * dt
+            phi = _clamp(phi, self.phi_cmd - lim, self.phi_cmd + lim)
+        self.phi_cmd = phi
+
+        # ---------------------------------------------------------------- vertical
+        rtg = self.rtg_ft
+        h_ref, dhdr = pr.altitude_reference(rtg)
+        self.h_ref_ft = h_ref
+        hdot_ref = -dhdr * vg
+        dnz = pr.K_HDOT_TAEM * (hdot_ref - s.hdot_fps) + pr.K_H_TAEM * (h_ref - s.h_rwy_ft)
+        q = s.qbar_psf
+        upper = min(pr.DNZ_MAX_TAEM_G, pr.K_QBAR_LIM * (q - pr.QBAR_MIN_PSF))
+        lower = max(-pr.DNZ_MAX_TAEM_G, pr.K_QBAR_LIM * (q - pr.QBAR_MAX_PSF))
+        if lower > upper:
+            lower = upper
+        dnz = _clamp(dnz, lower, upper)
+        if dt > 0.0:
+            lim = pr.DNZ_RATE_TAEM_GPS * dt
+            dnz = _clamp(dnz, self.dnz - lim, self.dnz + lim)
+        else:
+            dnz = 0.0
+        self.dnz = dnz
+        gam = math.radians(s.gamma_deg)
+        cphi = max(math.cos(math.radians(s.phi_deg)), 0.3)
+        nz = _clamp(math.cos(gam) / cphi + dnz, pr.NZ_MIN_G, pr.NZ_MAX_G)
+
+        # -------------------------------------------------------------- speedbrake
+        de = energy - pr.energy_nominal_ft(rtg)
+        self.e_err_ft = de
+        if self.phase == PH_STURN:
+            sb = pr.SB_MAX_DEG
+        else:
+            sb_p = pr.SB_NOM_TAEM_DEG + pr.K_SB_E * de
+            if 0.0 < sb_p + self.sb_int < pr.SB_MAX_DEG or (sb_p + self.sb_int) * de < 0.0:
+                self.sb_int = _clamp(self.sb_int + pr.KI_SB_E * de * dt, -pr.SB_MAX_DEG, pr.SB_MAX_DEG)
+            sb = sb_p + self.sb_int
+            if q > pr.QBAR_MAX_PSF:
+                sb += pr.K_SB_QBAR * (q - pr.QBAR_MAX_PSF)
+        sb = _clamp(sb, 0.0, pr.SB_MAX_DEG)
+        return nz, phi, sb, self.phase
