@@ -183,8 +183,8 @@ class InitialCondition:
     def validate(self) -> None:
         if (self.keas_kt is None) == (self.mach is None):
             raise ValueError("initial condition: give exactly one of keas_kt or mach")
-        if self.mach is not None and not 0.05 <= self.mach <= 4.0:
-            raise ValueError(f"initial condition: mach = {self.mach} is out of range [0.05, 4.0]")
+        if self.mach is not None and not 0.05 <= self.mach <= 5.0:
+            raise ValueError(f"initial condition: mach = {self.mach} is out of range [0.05, 5.0]")
         if self.keas_kt is not None and not 20.0 <= self.keas_kt <= 600.0:
             raise ValueError(f"initial condition: keas_kt = {self.keas_kt} is out of range [20, 600]")
         if not 0.0 <= self.h_rwy_ft <= 200000.0:
@@ -382,14 +382,20 @@ class Simulation:
         st.ny_g = g["fby"]() / weight
         st.gear_pos_norm = g["gear_pos"]()
         w = self._wow_get
-        st.wow = w[1]() > 0.5 or w[2]() > 0.5
+        st.wow = st.gear_pos_norm > 0.99 and (w[1]() > 0.5 or w[2]() > 0.5)
         return st
 
     def contacts(self) -> tuple[bool, bool, bool]:
-        """(main gear on ground, nose gear on ground, any structure point on ground)."""
+        """(main gear on ground, nose gear on ground, any structure point on ground).
+
+        JSBSim applies gear forces only with the gear down and locked, and leaves a
+        retracted unit's WOW flag as it was; gear contact therefore counts only with
+        the gear down.
+        """
         w = self._wow_get
+        down = self._get["gear_pos"]() > 0.99
         return (
-            w[1]() > 0.5 or w[2]() > 0.5,
-            w[0]() > 0.5,
+            down and (w[1]() > 0.5 or w[2]() > 0.5),
+            down and w[0]() > 0.5,
             any(w[i]() > 0.5 for i in STRUCTURE_UNITS),
         )

@@ -1,0 +1,116 @@
+"""Control allocation: virtual commands to the seven HL-20 surfaces (pure computation).
+
+Virtual commands, degrees of virtual surface:
+  pitch_deg   elevator: + trailing edge down on both wing flaps (nose down);
+  roll_deg    aileron: + right roll (left flaps trailing edge down, right up);
+  yaw_deg     rudder, NASA sign: + trailing edge left (nose left);
+  speedbrake_deg  0 closed .. 60 lower body flaps fully open.
+
+Default: NASA's TM-107580 subsonic mixer (reference README, as transcribed):
+  * pitch on both wing flaps (the whole elevator command); beyond +/-15 deg of
+    elevator the body flaps add the excess (upper flaps for nose-up, lower flaps for nose-down);
+  * roll: differential body flaps, aileron on left upper and left lower, opposite on
+    the right; speedbrake authority reduced by the aileron in use (60 - |aileron|);
+  * speedbrake: lower flaps open by SB, upper flaps by -SB/3 up to SB = 15 deg and
+    by 10 - SB above that;
+  * yaw: the rudder; every virtual command clamped to +/-30 deg before mixing.
+Outputs are clamped to each surface's position limits; the allocator reports
+which surfaces saturated.
+
+The roll sign: NASA's convention is + trailing edge down for the flaps, so a
+left-flap-down/right-flap-up split rolls right, hence "aileron on left ... opposite
+on the right" with aileron + for right roll. The body flaps are below and behind
+the CG; their differential also yaws, which the autopilots handle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SURFACE_ORDER = (
+    "left_wing_flap",
+    "right_wing_flap",
+    "left_upper_body_flap",
+    "right_upper_body_flap",
+    "left_lower_body_flap",
+    "right_lower_body_flap",
+    "rudder",
+)
+LIMITS_DEG = (
+    (-30.0, 30.0),
+    (-30.0, 30.0),
+    (-60.0, 0.0),
+    (-60.0, 0.0),
+    (0.0, 60.0),
+    (0.0, 60.0),
+    (-30.0, 30.0),
+)
+VIRTUAL_LIMIT_DEG = 30.0
+ELEVATOR_WING_FLAP_SPAN_DEG = 15.0
+
+
+def speedbrake_flaps(sb_deg: float) -> tuple[float, float]:
+    """(upper, lower) body-flap deflections of a speedbrake command (TM-107580 mixer)."""
+    sb = min(max(sb_deg, 0.0), 60.0)
+    upper = -sb / 3.0 if sb <= 15.0 else 10.0 - sb
+    return max(upper, -60.0), sb
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
+@dataclass(slots=True)
+class AllocationResult:
+    commands_deg: list[float]  # in SURFACE_ORDER
+    saturated: list[bool]
+
+    @property
+    def any_saturated(self) -> bool:
+        return any(self.saturated)
+
+
+class NasaMixer:
+    """NASA TM-107580 surface mixer (subsonic), with clamping and saturation flags."""
+
+    name = "nasa-mixer"
+
+    def __init__(self):
+        self.result = AllocationResult([0.0] * 7, [False] * 7)
+
+    def reset(self) -> None:
+        self.result = AllocationResult([0.0] * 7, [False] * 7)
+
+    def allocate(self, pitch_deg: float, roll_deg: float, yaw_deg: float, speedbrake_deg: float) -> AllocationResult:
+        lim = VIRTUAL_LIMIT_DEG
+        de = _clamp(pitch_deg, -lim, lim)
+        da = _clamp(roll_deg, -lim, lim)
+        dr = _clamp(yaw_deg, -lim, lim)
+        sb = _clamp(speedbrake_deg, 0.0, 60.0)
+        # Speedbrake authority reduced by the aileron in use.
+        sb = min(sb, 60.0 - abs(da))
+        upper, lower = speedbrake_flaps(sb)
+        # Elevator on the wing flaps; beyond +/-15 deg the body flaps add the excess.
+        span = ELEVATOR_WING_FLAP_SPAN_DEG
+        wing = de
+        excess = de - _clamp(de, -span, span)
+        if excess < 0.0:  # nose up (trailing edge up): upper flaps deflect further up
+            upper += excess
+        elif excess > 0.0:  # nose down: lower flaps deflect further down
+            lower += excess
+        raw = (
+            wing,
+            wing,
+            upper + da,
+            upper - da,
+            lower + da,
+            lower - da,
+            dr,
+        )
+        cmds = self.result.commands_deg
+        sat = self.result.saturated
+        for i, (value, (lo, hi)) in enumerate(zip(raw, LIMITS_DEG)):
+            c = _clamp(value, lo, hi)
+            cmds[i] = c
+            sat[i] = c != value
+        return self.result

@@ -1,0 +1,40 @@
+"""The committed aircraft is exactly what the converter makes from NASA's file (byte for byte)."""
+
+import subprocess
+import sys
+
+from conftest import HL20_DML, HL20_README, ROOT
+
+
+def test_generated_aircraft_is_committed_byte_for_byte(tmp_path):
+    out = tmp_path / "hl20.xml"
+    subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "gen_hl20.py"), "--dml", str(HL20_DML), "--readme", str(HL20_README), "--out", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    assert out.read_bytes() == (ROOT / "aircraft" / "hl20" / "hl20.xml").read_bytes()
+
+
+def test_every_dml_table_and_calculation_is_in_the_aircraft(dave_model):
+    text = (ROOT / "aircraft" / "hl20" / "hl20.xml").read_text()
+    for var_id, var in dave_model.variables.items():
+        if var.is_input or (var.calculation is None and var_id not in dave_model.functions):
+            continue
+        name = {"CL": "CL", "CD": "CD", "CY": "CY", "CR": "Cl", "CM": "Cm", "CN": "Cn"}.get(var_id)
+        prop = f"aero/hl20/{name}" if name else f"aero/hl20/dml/{var_id}"
+        assert f'<function name="{prop}">' in text, var_id
+    assert text.count("<table>") == len(dave_model.functions) == 241
+
+
+def test_mass_properties_from_the_reference(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(ROOT / "aircraft" / "hl20" / "hl20.xml").getroot()
+    mb = root.find("mass_balance")
+    assert float(mb.find("emptywt").text) == 19100.0  # TM-107580
+    assert [float(mb.find(k).text) for k in ("ixx", "iyy", "izz")] == [7512.0, 33594.0, 35644.0]
+    cg = float(mb.find("location/x").text)
+    rp = float(root.find("metrics/location[@name='AERORP']/x").text)
+    assert cg == 0.555 * 28.24 * 12  # 188.08 in
+    assert rp == 0.54 * 28.24 * 12  # NASA's moment reference point, 182.99 in
