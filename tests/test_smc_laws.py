@@ -59,7 +59,7 @@ def sim_second_order(law, dt, t_end, y0=1.0, nsub=10):
         t = k * dt
         e, ed = yc(t) - y, yc(t, 1) - yd
         v = law.step((e, ed), yc(t, 2) - (-math.sin(y) - 0.5 * yd), dt)
-        out.append((t, e, ed, law.dpsi_est))
+        out.append((t, e, ed, law.dpsi_est, law.sigma))
         u = v / b
         h = dt / nsub
         for j in range(nsub):
@@ -159,6 +159,7 @@ def test_asymptotic_smdo_second_order_plant_at_50hz():
     dt, K, c0 = 0.02, 5.0, 2.0
     out = sim_second_order(AsymptoticSMC(K, (c0,), observer=SuperTwistingSMDO(2.0)), dt, 12.0)
     ref = sim_second_order(AsymptoticSMC(K, (c0,)), dt, 12.0)
+    assert late(out, 6.0, 4) < 0.01  # near the sliding surface sigma = 0 (measured 6.9e-3)
     assert late(out, 6.0, 1) < 0.005  # measured 0.0022
     assert late(out, 6.0, 2) < 0.01
     assert late(out, 6.0, 1) < 0.1 * late(ref, 6.0, 1)
