@@ -1,0 +1,123 @@
+"""The ``flightctl`` command line.
+
+  flightctl glide [--keas KT | --mach M] [--alt FT] [--speedbrake DEG] [--gear] [--seconds S]
+      trim a wings-level glide and fly it open loop, printing the state;
+  flightctl scenarios
+      list the shipped scenarios with their descriptions;
+  flightctl fly SCENARIO --controller pid|smc --out DIR [--set key=value ...]
+      one closed-loop flight (needs the flight loop: see README, 'Status').
+
+Bad input gets one line on stderr naming what is wrong, and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _error(msg: str) -> int:
+    print(f"flightctl: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def cmd_glide(args) -> int:
+    from .sim import Simulation, SimulationError
+    from .state import VehicleState
+    from .trim import TrimError, trim_glide
+
+    if (args.keas is None) == (args.mach is None):
+        args.keas = 300.0 if args.mach is None else None
+    try:
+        sim = Simulation(rate_hz=args.rate)
+        trim = trim_glide(
+            sim,
+            h_rwy_ft=args.alt,
+            keas_kt=args.keas,
+            mach=args.mach,
+            speedbrake_deg=args.speedbrake,
+            gear_down=args.gear,
+            pitch_effector="mixer" if args.mach and args.mach > 1.0 else "wing_flaps",
+        )
+    except (TrimError, SimulationError, ValueError) as exc:
+        return _error(str(exc))
+    print(
+        f"trimmed glide: alpha {trim.alpha_deg:.3f} deg, gamma {trim.gamma_deg:.3f} deg, theta {trim.theta_deg:.3f} deg, "
+        f"{'elevator' if trim.pitch_effector == 'mixer' else 'wing flaps'} {trim.wing_flap_deg:+.3f} deg, "
+        f"L/D {trim.lift_to_drag:.3f}, {trim.keas_kt:.1f} KEAS, Mach {trim.mach:.3f}, qbar {trim.qbar_psf:.1f} psf"
+    )
+    st = VehicleState()
+    header = f"{'t_s':>6} {'x_rwy_ft':>10} {'h_rwy_ft':>9} {'keas_kt':>8} {'mach':>6} {'alpha_deg':>9} {'theta_deg':>9} {'gamma_deg':>9} {'q_dps':>7} {'nz_g':>6}"
+    print(header)
+    steps_per_print = int(round(sim.rate_hz * args.every))
+    n = int(round(args.seconds * sim.rate_hz))
+    for k in range(n + 1):
+        if k:
+            sim.step()
+        if k % steps_per_print == 0:
+            sim.read_state(st)
+            print(
+                f"{st.t_s:6.1f} {st.x_rwy_ft:10.0f} {st.h_rwy_ft:9.1f} {st.keas_kt:8.2f} {st.mach:6.3f} {st.alpha_deg:9.3f} "
+                f"{st.theta_deg:9.3f} {st.gamma_deg:9.3f} {st.q_rps * 57.29577951308232:7.3f} {st.nz_g:6.3f}"
+            )
+    return 0
+
+
+def cmd_scenarios(args) -> int:
+    from .scenario import ScenarioError, list_scenarios
+
+    try:
+        rows = list_scenarios()
+    except ScenarioError as exc:
+        return _error(str(exc))
+    width = max(len(name) for name, _ in rows)
+    for name, desc in rows:
+        print(f"{name:<{width}}  {desc}")
+    return 0
+
+
+def cmd_fly(args) -> int:
+    try:
+        from .loop import fly_scenario
+    except ImportError:
+        return _error("the closed-loop flight is not available in this version (see README, 'Status')")
+    return fly_scenario(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="flightctl", description="HL-20 flight-control testbed on JSBSim")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    g = sub.add_parser("glide", help="trim a wings-level glide and fly it open loop, printing the state")
+    g.add_argument("--keas", type=float, help="equivalent airspeed, kt (default 300)")
+    g.add_argument("--mach", type=float, help="Mach number (instead of --keas)")
+    g.add_argument("--alt", type=float, default=10000.0, help="height above the runway, ft (default 10000)")
+    g.add_argument("--speedbrake", type=float, default=0.0, help="speedbrake, deg 0-60 (default 0)")
+    g.add_argument("--gear", action="store_true", help="gear down")
+    g.add_argument("--seconds", type=float, default=10.0, help="open-loop flight time, s (default 10)")
+    g.add_argument("--every", type=float, default=1.0, help="print interval, s (default 1)")
+    g.add_argument("--rate", type=float, default=120.0, help="physics rate, Hz (default 120)")
+    g.set_defaults(func=cmd_glide)
+
+    s = sub.add_parser("scenarios", help="list the shipped scenarios")
+    s.set_defaults(func=cmd_scenarios)
+
+    f = sub.add_parser("fly", help="fly one scenario closed loop")
+    f.add_argument("scenario")
+    f.add_argument("--controller", choices=("pid", "smc"), default="pid")
+    f.add_argument("--out", default=None)
+    f.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    f.set_defaults(func=cmd_fly)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    if getattr(args, "seconds", 1.0) is not None and getattr(args, "seconds", 1.0) <= 0:
+        return _error(f"--seconds = {args.seconds} must be positive")
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
