@@ -98,6 +98,7 @@ class Guidance:
     def step(self, state: VehicleState) -> GuidanceCommand:
         if not self.needs_update(state.t_s):
             return self.cmd
+        t_prev = self.t_last
         self.t_last = state.t_s
         c = self.cmd
         if self.phase < _AL_FIRST_PHASE:
@@ -106,6 +107,7 @@ class Guidance:
                 self.phase = _AL_FIRST_PHASE
                 self.al.reset()
                 self.al.sb_cmd = sb
+                self.al.t_prev = t_prev  # rate limits continue across the handover
                 self.al.dnz = nz - math.cos(math.radians(state.gamma_deg)) / max(
                     math.cos(math.radians(state.phi_deg)), 0.5)
             else:

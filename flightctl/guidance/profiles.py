@@ -16,7 +16,6 @@ S_REF_FT2 = 286.45
 H_CG_TOUCHDOWN_FT = 5.0  # CG height above the runway with the main gear on the ground (assumed)
 
 # ------------------------------------------------------------------ approach and landing
-GAMMA_OGS_DEG = 21.0  # outer glideslope: 300 KEAS steady glide with 1/3 speedbrake (docs 3.2)
 X_AIM_OGS_FT = -6500.0  # OGS aim point (before the threshold)
 KEAS_OGS_KT = 300.0
 SB_NOM_OGS_DEG = 20.0
@@ -27,7 +26,6 @@ H_FLARE_FT = 60.0
 SINK_TD_FPS = 2.5
 V_FLARE_FPS = 370.0  # design ground speed in the flare (about 219 KEAS)
 H_GEAR_FT = 300.0
-SB_FINAL_DEG = 10.0
 SB_MAX_LANDING_DEG = 30.0  # wing-flap trim limit at alpha 12-18 deg (docs 2.3)
 SB_MAX_FLARE_DEG = 15.0
 SB_RATE_DPS = 10.0
@@ -64,8 +62,6 @@ KI_SB_KEAS = 0.1  # deg per kt*s
 K_SB_KEAS_FINAL = 1.0
 
 # ------------------------------------------------------------------------------- TAEM
-HAC_RF_FT = 14000.0
-HAC_K_FTPDEG2 = 0.07
 X_HAC_EXIT_FT = -38000.0
 HAC_CAPTURE_FACTOR = 1.1
 PREFINAL_TURN_DEG = 5.0
@@ -101,12 +97,16 @@ STURN_EXIT_FRACTION = 0.3
 STURN_MAX_HEADING_DEG = 80.0
 
 # BEGIN GENERATED (tools/derive_guidance.py derive) -------------------------------------
-RTG_FT = (0.0, 38000.0, 100000.0, 200000.0, 300000.0, 400000.0)
-E_NOM_FT = (0.0, 17800.0, 35000.0, 70000.0, 120000.0, 170000.0)
-E_STURN_DELTA_FT = (0.0, 3000.0, 8000.0, 15000.0, 20000.0, 25000.0)
-H_REF_FT = (0.0, 12000.0, 27000.0, 48000.0, 68000.0, 85000.0)
-KEAS_REF_H_FT = (0.0, 50.0, 300.0, 2000.0)
-KEAS_REF_KT = (195.0, 215.0, 250.0, 300.0)
+GAMMA_OGS_DEG = 20.5
+HAC_RF_FT = 13500.0
+HAC_K_FTPDEG2 = 0.175
+RTG_FT = (0.0, 10000.0, 20000.0, 30000.0, 38000.0, 60000.0, 90000.0, 120000.0, 150000.0, 180000.0, 210000.0, 240000.0, 270000.0, 300000.0, 330000.0, 360000.0, 390000.0, 420000.0)
+E_NOM_FT = (3984, 5449, 9678, 13980, 17483, 25281, 35624, 47633, 60884, 71656, 86367, 110428, 137204, 160275, 178145, 192147, 204050, 205497)
+E_STURN_DELTA_FT = (0, 0, 0, 0, 0, 6958, 19777, 22713, 30852, 49974, 62947, 62947, 62947, 62947, 62947, 62947, 62947, 62947)
+H_REF_FT = (0, 1309, 5047, 8786, 11777, 18850, 27300, 35748, 47734, 57199, 60666, 64116, 70683, 78586, 85863, 91396, 94760, 95000)
+SB_FINAL_DEG = 15.0
+KEAS_REF_H_FT = (5.0, 10.0, 20.0, 40.0, 80.0, 150.0, 300.0, 600.0, 1000.0, 1500.0, 2000.0, 2500.0)
+KEAS_REF_KT = (191.3, 198.0, 208.5, 222.7, 239.3, 269.5, 284.5, 294.8, 300.4, 300.2, 300.2, 300.3)
 # END GENERATED ----------------------------------------------------------------------
 
 

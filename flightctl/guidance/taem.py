@@ -32,11 +32,11 @@ def _clamp(v, lo, hi):
 
 
 class TaemGuidance:
-    def __init__(self, x_hac_exit_ft: float = pr.X_HAC_EXIT_FT, rf_ft: float = pr.HAC_RF_FT,
-                 k_ftpdeg2: float = pr.HAC_K_FTPDEG2, side: int | None = None):
-        self.x_exit = x_hac_exit_ft
-        self.rf = rf_ft
-        self.k = k_ftpdeg2
+    def __init__(self, x_hac_exit_ft: float | None = None, rf_ft: float | None = None,
+                 k_ftpdeg2: float | None = None, side: int | None = None):
+        self.x_exit = pr.X_HAC_EXIT_FT if x_hac_exit_ft is None else x_hac_exit_ft
+        self.rf = pr.HAC_RF_FT if rf_ft is None else rf_ft
+        self.k = pr.HAC_K_FTPDEG2 if k_ftpdeg2 is None else k_ftpdeg2
         self.forced_side = side
         self.reset()
 
