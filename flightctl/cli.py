@@ -76,12 +76,49 @@ def cmd_scenarios(args) -> int:
     return 0
 
 
+def make_autopilot(name: str):
+    """The autopilot registry: 'pid' (gain-scheduled baseline), 'smc' (SMC/SMDO)."""
+    if name == "pid":
+        try:
+            from .autopilot.pid import PidAutopilot
+        except ImportError as exc:
+            raise ValueError(f"--controller pid: the PID baseline is not available ({exc})") from None
+        return PidAutopilot()
+    if name == "smc":
+        try:
+            from .autopilot.smc import SmcAutopilot
+        except ImportError as exc:
+            raise ValueError(f"--controller smc: the SMC/SMDO autopilot is not available yet ({exc})") from None
+        return SmcAutopilot()
+    raise ValueError(f"--controller = {name!r}; allowed: pid, smc")
+
+
 def cmd_fly(args) -> int:
+    from pathlib import Path
+
+    from .loop import fly
+    from .runway import RUNWAYS
+    from .scenario import ScenarioError, apply_overrides, load_scenario
+
     try:
-        from .loop import fly_scenario
-    except ImportError:
-        return _error("the closed-loop flight is not available in this version (see README, 'Status')")
-    return fly_scenario(args)
+        scenario = load_scenario(args.scenario, known_runways=RUNWAYS)
+        if args.set:
+            scenario = apply_overrides(scenario, args.set, known_runways=RUNWAYS)
+        autopilot = make_autopilot(args.controller)
+    except (ScenarioError, ValueError) as exc:
+        return _error(str(exc))
+    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{args.controller}"
+    if out.exists() and not out.is_dir():
+        return _error(f"--out {out}: exists and is not a directory")
+    result = fly(scenario, autopilot)
+    result.save(out)
+    s = result.summary
+    print(f"{scenario.name} / {autopilot.name}: {s['status']}{' (' + s['reason'] + ')' if s.get('reason') else ''}, "
+          f"{result['t_s'][-1]:.1f} s flown, results in {out}")
+    td = s.get("touchdown")
+    if td:
+        print("touchdown: " + ", ".join(f"{k} {td[k]:.2f}" for k in ("sink_rate_fps", "keas_kt", "x_rwy_ft", "y_rwy_ft", "phi_deg", "theta_deg", "beta_deg", "heading_error_deg")))
+    return 0 if s["status"] == "landed" else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
