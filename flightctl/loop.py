@@ -59,7 +59,7 @@ class Sensors:
 
 @dataclass
 class FlightConfig:
-    autopilot_rate_hz: float = 50.0
+    autopilot_rate_hz: float | None = None  # None: the autopilot's own rate_hz
     record_every: int = 1  # record one row every N physics steps
 
 
@@ -97,6 +97,7 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     from .wind import WindField
 
     cfg = config or FlightConfig()
+    ap_rate_req = cfg.autopilot_rate_hz or autopilot.rate_hz
     wall0 = time.perf_counter()
     sim = Simulation(runway=scenario.runway.id, rate_hz=scenario.sim.rate_hz)
     rwy_hdg = sim.runway.heading_true_deg
@@ -122,12 +123,14 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     gcmd: GuidanceCommand = guid.step(meas)
     autopilot.reset(meas, gcmd)
     mixer = NasaMixer()
-    vcmd = autopilot.step(meas, gcmd, 1.0 / cfg.autopilot_rate_hz)
+    rate = sim.rate_hz
+    # The autopilot runs every ap_every physics steps: its actual rate is rate / ap_every
+    # (the nearest whole divisor of the physics rate to the requested one; recorded).
+    ap_every = max(1, int(round(rate / ap_rate_req)))
+    ap_dt = ap_every / rate
+    vcmd = autopilot.step(meas, gcmd, ap_dt)
     alloc = mixer.allocate(vcmd.pitch_deg, vcmd.roll_deg, vcmd.yaw_deg, vcmd.speedbrake_deg)
 
-    rate = sim.rate_hz
-    ap_every = max(1, int(round(rate / cfg.autopilot_rate_hz)))
-    ap_dt = ap_every / rate
     n_max = int(math.ceil(scenario.sim.t_max_s * rate)) + 1
     ctl_names = tuple(f"ctl_{n}" for n in autopilot.telemetry_names)
     names = STATE_COLUMNS + SURFACE_COLUMNS + ctl_names
@@ -245,7 +248,7 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
             "controller": autopilot.name,
             "seed": scenario.seed,
             "physics_rate_hz": rate,
-            "autopilot_rate_hz": cfg.autopilot_rate_hz,
+            "autopilot_rate_hz": rate / ap_every,
             "guidance_rates_hz": {"taem": getattr(guid, "taem_rate_hz", None), "approach_landing": getattr(guid, "al_rate_hz", None)},
             "flightctl": __version__,
             "jsbsim": sim.fdm.get_version(),

@@ -86,7 +86,10 @@ class RunResult:
         columns: dict[str, np.ndarray] = {}
         for name in table.column_names:
             col = table.column(name)
-            if name == "phase" and phase_names and not np.issubdtype(np.dtype(col.type.to_pandas_dtype()), np.number):
+            import pyarrow as pa
+
+            is_text = pa.types.is_dictionary(col.type) or pa.types.is_string(col.type)
+            if name == "phase" and phase_names and is_text:
                 labels = col.to_pylist()
                 index = {n: i for i, n in enumerate(phase_names)}
                 columns[name] = np.array([index.get(s, -1) for s in labels], dtype=np.float64)
