@@ -256,3 +256,71 @@ class Glider:
             self.touched_down = True
         self._derivs_and_state(self.nz)
         return self.state
+
+
+@dataclass(slots=True)
+class GuidedRun:
+    """Summary of a guided glider flight (see run_guided)."""
+
+    touchdown: bool = False
+    t_td_s: float = 0.0
+    x_td_ft: float = 0.0
+    y_td_ft: float = 0.0
+    sink_td_fps: float = 0.0
+    keas_td_kt: float = 0.0
+    phi_td_deg: float = 0.0
+    gate_reached: bool = False  # passed x = gate_x_ft
+    gate_dh_ft: float = 0.0  # height minus the approach reference at the gate
+    gate_y_ft: float = 0.0
+    gate_keas_kt: float = 0.0
+    hac_side: int = 0
+    max_turn_deg: float = 0.0
+    sturn_s: float = 0.0
+    t_al_s: float = -1.0  # time of the TAEM -> approach/landing handover
+    phase_times_s: dict | None = None
+    trace: list | None = None
+
+
+def run_guided(glider: "Glider", guidance, x_rwy_ft: float, y_rwy_ft: float, h_rwy_ft: float,
+               psi_rwy_deg: float, mach: float, gamma_deg: float, gate_x_ft: float = -12152.0,
+               t_max_s: float = 900.0, record: bool = False) -> GuidedRun:
+    """Fly the glider with a flightctl.guidance.Guidance from a TAEM interface state to touchdown.
+
+    guidance.step is called every glider step (it holds its command between its own updates).
+    gate_x_ft: the check gate (default 2 nmi before the threshold).
+    """
+    st = glider.reset(x_rwy_ft=x_rwy_ft, y_rwy_ft=y_rwy_ft, h_rwy_ft=h_rwy_ft,
+                      psi_rwy_deg=psi_rwy_deg, mach=mach, gamma_deg=gamma_deg)
+    guidance.reset(st)
+    out = GuidedRun(hac_side=guidance.hac_side, phase_times_s={})
+    trace = [] if record else None
+    dt = glider.p.dt_s
+    while st.t_s < t_max_s:
+        cmd = guidance.step(st)
+        ph = cmd.phase
+        if ph not in out.phase_times_s:
+            out.phase_times_s[ph] = st.t_s
+        if ph == 0:
+            out.sturn_s += dt
+        if ph >= 4 and out.t_al_s < 0.0:
+            out.t_al_s = st.t_s
+        if ph == 2:
+            out.max_turn_deg = max(out.max_turn_deg, guidance.taem.turn_deg)
+        if not out.gate_reached and ph >= 3 and st.x_rwy_ft >= gate_x_ft:
+            out.gate_reached = True
+            out.gate_dh_ft = st.h_rwy_ft - guidance.al.geom.reference(st.x_rwy_ft)[0]
+            out.gate_y_ft = st.y_rwy_ft
+            out.gate_keas_kt = st.keas_kt
+        if record:
+            trace.append((st.t_s, st.x_rwy_ft, st.y_rwy_ft, st.h_rwy_ft, st.keas_kt, st.mach, st.qbar_psf,
+                          st.alpha_deg, st.phi_deg, cmd.nz_cmd_g, cmd.phi_cmd_deg, cmd.speedbrake_cmd_deg, ph))
+        st = glider.step(cmd)
+        if st.wow:
+            out.touchdown = True
+            break
+        if st.h_rwy_ft < 0.0:
+            break
+    out.t_td_s, out.x_td_ft, out.y_td_ft = st.t_s, st.x_rwy_ft, st.y_rwy_ft
+    out.sink_td_fps, out.keas_td_kt, out.phi_td_deg = -st.hdot_fps, st.keas_kt, st.phi_deg
+    out.trace = trace
+    return out

@@ -91,7 +91,10 @@ class AutolandGuidance:
                 self.h_int = _clamp(self.h_int + herr * dt, -pr.H_INT_MAX_FT_S, pr.H_INT_MAX_FT_S)
             dnz = ff + pr.K_HDOT_AL * (hdot_ref - s.hdot_fps) + pr.K_H_AL * herr + pr.KI_H_AL * self.h_int
         self.h_ref_ft, self.hdot_ref_fps = h_ref, hdot_ref
-        dnz = _clamp(dnz, -pr.DNZ_MAX_AL_G, pr.DNZ_MAX_AL_G)
+        upper = pr.DNZ_MAX_AL_G
+        if self.phase == PH_OGS:  # airspeed protection on the steep glideslope
+            upper = min(upper, max(pr.K_KEAS_MIN_AL * (s.keas_kt - pr.KEAS_MIN_AL_KT), -0.5))
+        dnz = _clamp(dnz, -pr.DNZ_MAX_AL_G, upper)
         if dt > 0.0:
             lim = pr.DNZ_RATE_AL_GPS * dt
             dnz = _clamp(dnz, self.dnz - lim, self.dnz + lim)

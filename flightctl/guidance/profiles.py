@@ -70,9 +70,12 @@ K_HDOT_TAEM = 0.01  # g per ft/s
 K_H_TAEM = 0.001  # g per ft
 DNZ_MAX_TAEM_G = 0.5
 DNZ_RATE_TAEM_GPS = 0.1
-QBAR_MIN_PSF = 130.0
+QBAR_MIN_PSF = 150.0
 QBAR_MAX_PSF = 340.0
 K_QBAR_LIM = 0.01  # g per psf beyond the qbar limits
+K_QBAR_RATE = 0.02  # g per psf/s of qbar rate in the lower limit (anticipates the floor)
+KEAS_MIN_AL_KT = 240.0  # A/L above the preflare: pull-up authority fades below this EAS
+K_KEAS_MIN_AL = 0.02  # g per kt
 
 K_PHI_ACQ = 2.5
 PHI_MAX_ACQ_DEG = 50.0
@@ -95,6 +98,12 @@ K_SB_QBAR = 0.5  # deg per psf above QBAR_MAX_PSF
 STURN_MIN_RTG_FT = 120000.0
 STURN_EXIT_FRACTION = 0.3
 STURN_MAX_HEADING_DEG = 80.0
+
+# Nominal TAEM interface (docs/guidance.md section 6): 32 nmi from the threshold, on the left of the
+# extended centreline ahead of the runway (bearing measured from the approach axis -x toward +y),
+# flying opposite to the landing direction: a ~180 deg turn on a left HAC.
+NOMINAL_TAEM_INTERFACE = dict(range_nmi=32.0, bearing_deg=-150.0, x_rwy_ft=168386.0, y_rwy_ft=-97218.0,
+                              h_rwy_ft=80000.0, psi_rwy_deg=180.0, mach=2.2, gamma_deg=-6.0)
 
 # BEGIN GENERATED (tools/derive_guidance.py derive) -------------------------------------
 GAMMA_OGS_DEG = 20.5

@@ -53,6 +53,7 @@ class TaemGuidance:
         self.e_err_ft = 0.0
         self.h_ref_ft = 0.0
         self.t_prev = None
+        self.q_prev = None
 
     @property
     def center(self) -> tuple[float, float]:
@@ -153,7 +154,9 @@ class TaemGuidance:
         hdot_ref = -dhdr * vg
         dnz = pr.K_HDOT_TAEM * (hdot_ref - s.hdot_fps) + pr.K_H_TAEM * (h_ref - s.h_rwy_ft)
         q = s.qbar_psf
-        upper = min(pr.DNZ_MAX_TAEM_G, pr.K_QBAR_LIM * (q - pr.QBAR_MIN_PSF))
+        qdot = (q - self.q_prev) / dt if (dt > 0.0 and self.q_prev is not None) else 0.0
+        self.q_prev = q
+        upper = min(pr.DNZ_MAX_TAEM_G, pr.K_QBAR_LIM * (q - pr.QBAR_MIN_PSF) + pr.K_QBAR_RATE * min(qdot, 0.0))
         lower = max(-pr.DNZ_MAX_TAEM_G, pr.K_QBAR_LIM * (q - pr.QBAR_MAX_PSF))
         if lower > upper:
             lower = upper

@@ -1,0 +1,96 @@
+"""Dispersion: the point-mass HL-20 glider flown by the guidance from TAEM interface states
+around the nominal (docs/guidance.md, section 6).
+
+Reference: the brief's acceptance gates - at x = -2 nmi on the glideslope (|h - h_ref| < 100 ft,
+|y| < 50 ft, 280-320 KEAS) and touchdown 500-4000 ft past the threshold, |y| < 30 ft, sink
+<= 5 ft/s, 170-215 KEAS, |roll| <= 5 deg.  The table of every case is printed (pytest -s).
+"""
+
+import math
+
+import pytest
+
+from flightctl.glider import Glider, GliderParams, run_guided
+from flightctl.guidance import Guidance, profiles
+
+NM_FT = 6076.1
+NOM = profiles.NOMINAL_TAEM_INTERFACE
+
+# (label, range offset nmi, heading offset deg, altitude offset ft); each flown on both sides
+OFFSETS = [
+    ("nominal", 0.0, 0.0, 0.0),
+    ("range -10 nmi", -10.0, 0.0, 0.0),
+    ("range +10 nmi", 10.0, 0.0, 0.0),
+    ("heading -30", 0.0, -30.0, 0.0),
+    ("heading +30", 0.0, 30.0, 0.0),
+    ("h -5000 ft", 0.0, 0.0, -5000.0),
+    ("h +5000 ft", 0.0, 0.0, 5000.0),
+    ("short, high, hdg -30", -10.0, -30.0, 5000.0),
+]
+
+
+def _initial(side, dr_nm, dpsi, dh):
+    r = NOM["range_nmi"] + dr_nm
+    b = math.radians(NOM["bearing_deg"])
+    x = -r * NM_FT * math.cos(b)
+    y = r * NM_FT * math.sin(b)
+    psi = NOM["psi_rwy_deg"] + dpsi
+    if side < 0:  # mirror image about the centreline
+        y, psi = -y, -psi
+    return dict(x_rwy_ft=x, y_rwy_ft=y, h_rwy_ft=NOM["h_rwy_ft"] + dh,
+                psi_rwy_deg=(psi + 180.0) % 360.0 - 180.0, mach=NOM["mach"], gamma_deg=NOM["gamma_deg"])
+
+
+def _fly(side, off):
+    ic = _initial(side, *off[1:])
+    return ic, run_guided(Glider(GliderParams(dt_s=0.1)), Guidance(), gate_x_ft=-2.0 * NM_FT, **ic)
+
+
+@pytest.fixture(scope="module")
+def results():
+    rows = []
+    for side in (1, -1):
+        for off in OFFSETS:
+            ic, r = _fly(side, off)
+            rows.append((("y<0 " if side > 0 else "y>0 ") + off[0], ic, r))
+    print("\ncase                       HAC  turn  S-turn  t_AL | -2nmi: dh ft   y ft  KEAS | TD: x ft   y ft  sink  KEAS  roll")
+    for name, ic, r in rows:
+        print(f"{name:26s} {r.hac_side:+d} {r.max_turn_deg:5.0f} {r.sturn_s:6.0f}s {r.t_al_s:5.0f} |"
+              f" {r.gate_dh_ft:8.1f} {r.gate_y_ft:6.1f} {r.gate_keas_kt:5.0f} | {r.x_td_ft:6.0f} {r.y_td_ft:6.1f}"
+              f" {r.sink_td_fps:5.1f} {r.keas_td_kt:5.0f} {r.phi_td_deg:5.1f}")
+    dh = [abs(r.gate_dh_ft) for _, _, r in rows]
+    xs = [r.x_td_ft for _, _, r in rows]
+    print(f"spread: max |dh| at -2 nmi {max(dh):.1f} ft; touchdown x {min(xs):.0f}..{max(xs):.0f} ft")
+    return rows
+
+
+def test_at_least_twelve_cases_both_sides(results):
+    assert len(results) >= 12
+    assert {r.hac_side for _, _, r in results} == {1, -1}
+    assert any(ic["y_rwy_ft"] > 0 for _, ic, _ in results) and any(ic["y_rwy_ft"] < 0 for _, ic, _ in results)
+
+
+def test_on_glideslope_at_two_nmi(results):
+    for name, _, r in results:
+        assert r.gate_reached, name
+        assert abs(r.gate_dh_ft) < 100.0, (name, r.gate_dh_ft)
+        assert abs(r.gate_y_ft) < 50.0, (name, r.gate_y_ft)
+        assert 280.0 <= r.gate_keas_kt <= 320.0, (name, r.gate_keas_kt)
+
+
+def test_touchdown_box(results):
+    for name, _, r in results:
+        assert r.touchdown, name
+        assert 500.0 <= r.x_td_ft <= 4000.0, (name, r.x_td_ft)
+        assert abs(r.y_td_ft) < 30.0, (name, r.y_td_ft)
+        assert r.sink_td_fps <= 5.0, (name, r.sink_td_fps)
+        assert 170.0 <= r.keas_td_kt <= 215.0, (name, r.keas_td_kt)
+        assert abs(r.phi_td_deg) <= 5.0, (name, r.phi_td_deg)
+
+
+def test_nominal_gust_time_inside_taem_or_early_approach(results):
+    """The seed chapter's gust at 185 s (section 8.3.4) must fall in TAEM or early A/L."""
+    nominal = [r for name, _, r in results if name.endswith("nominal")]
+    for r in nominal:
+        assert r.t_td_s > 185.0 + 30.0
+        assert r.t_al_s > 150.0
