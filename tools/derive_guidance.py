@@ -227,7 +227,7 @@ def derive(plots: bool = True) -> None:
     atm, gl, pr = _setup()
     polar = gl.TrimPolar()
     res = {}
-    print("== 1. Maximum untrimmed-free (trimmed) L/D, gear up, SB 0, free air ==")
+    print("== 1. Maximum trimmed L/D, gear up, SB 0, free air ==")
     ldt = ld_max_table(polar)
     for m, ld, a in ldt:
         print(f"  Mach {m:4.2f}: L/D max {ld:4.2f} at alpha {a:4.1f} deg")
