@@ -226,7 +226,7 @@ TOP_SCHEMA: dict[str, _F] = {
 }
 
 INITIAL_SCHEMA: dict[str, _F] = {
-    "x_rwy_ft": _num(-600000, 0, _REQUIRED, doc="along-track from the threshold (negative before it)"),
+    "x_rwy_ft": _num(-600000, 600000, _REQUIRED, doc="along-track from the threshold (negative before it, positive beyond it: overhead approaches)"),
     "y_rwy_ft": _num(-300000, 300000, _REQUIRED, doc="cross-track, right of the centreline positive"),
     "h_rwy_ft": _num(1000, 120000, _REQUIRED, doc="height above the runway"),
     "psi_rwy_deg": _num(-180, 180, _REQUIRED, lo_open=True, doc="heading minus runway heading"),

@@ -87,7 +87,10 @@ def test_list_scenarios_has_every_file_with_description():
 def test_nominal_taem_interface_and_inheritance():
     nom = load_scenario("nominal")
     assert nom.initial.mach == pytest.approx(2.2) and nom.initial.h_rwy_ft == 80000.0
-    assert nom.initial.x_rwy_ft == -250000.0 and nom.initial.y_rwy_ft == 80000.0
+    # the TAEM interface derived in docs/guidance.md (profiles.NOMINAL_TAEM_INTERFACE)
+    from flightctl.guidance.profiles import NOMINAL_TAEM_INTERFACE as ti
+
+    assert (nom.initial.x_rwy_ft, nom.initial.y_rwy_ft, nom.initial.psi_rwy_deg) == (ti["x_rwy_ft"], ti["y_rwy_ft"], ti["psi_rwy_deg"])
     assert nom.wind.turbulence == "light" and nom.wind.steady_kt == 5.0
     for name in SHIPPED:
         # the TAEM state is defined once (nominal.toml) and inherited
@@ -163,7 +166,7 @@ def test_out_of_range_matches_documented_style(tmp_path):
 
 
 @pytest.mark.parametrize("key,value,rng", [
-    ("x_rwy_ft", "10.0", "[-600000, 0]"),
+    ("x_rwy_ft", "700000.0", "[-600000, 600000]"),
     ("h_rwy_ft", "500.0", "[1000, 120000]"),
     ("psi_rwy_deg", "-180.0", "(-180, 180]"),
     ("gamma_deg", "-41.0", "[-40, 10]"),

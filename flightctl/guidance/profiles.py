@@ -13,7 +13,7 @@ import bisect
 # ------------------------------------------------------------------------- vehicle facts
 WEIGHT_LB = 19100.0
 S_REF_FT2 = 286.45
-H_CG_TOUCHDOWN_FT = 5.0  # CG height above the runway with the main gear on the ground (assumed)
+H_CG_TOUCHDOWN_FT = 6.7  # CG height with the main gear on the runway: aircraft/hl20 gear legs 78 in below the CG line, 24 in aft, at ~10 deg pitch
 
 # ------------------------------------------------------------------ approach and landing
 X_AIM_OGS_FT = -6500.0  # OGS aim point (before the threshold)
