@@ -5,7 +5,11 @@
   flightctl scenarios
       list the shipped scenarios with their descriptions;
   flightctl fly SCENARIO --controller pid|smc --out DIR [--set key=value ...]
-      one closed-loop flight (needs the flight loop: see README, 'Status').
+      one closed-loop flight (needs the flight loop: see README, 'Status');
+  flightctl compare [SCENARIO ...] [--controllers smc,pid] [--out DIR] [--set k=v ...] [--jobs N]
+      fly every scenario x controller pair and write DIR/report.html, report.md, metrics.csv/json;
+  flightctl report RUN_DIR ... --out DIR
+      rebuild that report from saved run directories (no flying).
 
 Bad input gets one line on stderr naming what is wrong, and exit code 2.
 """
@@ -121,6 +125,57 @@ def cmd_fly(args) -> int:
     return 0 if s["status"] == "landed" else 1
 
 
+# ----------------------------------------------------------------------------- compare / report
+# (flightctl.compare, flightctl.report; owned by the comparison-report session)
+
+
+def cmd_compare(args) -> int:
+    from .compare import DEFAULT_SCENARIOS, compare, parse_controllers
+    from .scenario import ScenarioError
+
+    try:
+        controllers = parse_controllers(args.controllers)
+        mres, paths = compare(args.scenarios or list(DEFAULT_SCENARIOS), controllers, args.out, args.set,
+                              args.jobs, show_progress=not args.no_progress)
+    except (ScenarioError, ValueError) as exc:
+        return _error(str(exc))
+    for (sc, ctl), status in sorted(mres.statuses.items()):
+        print(f"{sc} / {ctl}: {status}, run in {mres.run_dirs[(sc, ctl)]}")
+    for (sc, ctl), msg in sorted(mres.errors.items()):
+        print(f"{sc} / {ctl}: error: {msg}")
+    print(f"report: {paths.html} ({paths.markdown}, {paths.csv}, {paths.json})")
+    return 0 if mres.all_landed else 1
+
+
+def cmd_report(args) -> int:
+    from .report import report_from_dirs
+
+    try:
+        paths = report_from_dirs(args.run_dirs, args.out)
+    except ValueError as exc:
+        return _error(str(exc))
+    print(f"report: {paths.html} ({paths.markdown}, {paths.csv}, {paths.json})")
+    return 0
+
+
+def _add_report_parsers(sub) -> None:
+    c = sub.add_parser("compare", help="fly scenarios x controllers and write the comparison report")
+    c.add_argument("scenarios", nargs="*", help="scenario names or files (default: nominal seed-gust)")
+    c.add_argument("--controllers", default="smc,pid", help="comma separated (default smc,pid)")
+    c.add_argument("--out", default="runs/compare", help="report directory (default runs/compare)")
+    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override in every scenario")
+    c.add_argument("--jobs", type=int, default=1, help="parallel flight processes (default 1)")
+    c.add_argument("--no-progress", action="store_true", help="no progress bar")
+    c.set_defaults(func=cmd_compare)
+    r = sub.add_parser("report", help="rebuild the comparison report from saved run directories (no flying)")
+    r.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
+    r.add_argument("--out", required=True, help="report directory")
+    r.set_defaults(func=cmd_report)
+
+
+# ----------------------------------------------------------------------------- end compare / report
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="flightctl", description="HL-20 flight-control testbed on JSBSim")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -145,6 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--out", default=None)
     f.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     f.set_defaults(func=cmd_fly)
+    _add_report_parsers(sub)  # compare, report
     return ap
 
 
