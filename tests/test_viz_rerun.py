@@ -1,0 +1,326 @@
+"""Rerun visualisation (flightctl.viz_rerun): recordings written, verified and read back.
+
+References: the recording must pass the Rerun CLI's own check (``rerun rrd verify``, rerun-sdk
+0.41) and the values read back with the SDK's recording reader (``rerun.chunk.RrdReader``) must
+equal the RunResult's columns, sample for sample; the attitude quaternion must rotate the nose
+to the closed-form direction (cos theta cos psi, -cos theta sin psi, sin theta) in the world
+frame documented in the module (x fwd, y left, z up).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+import sys
+from argparse import ArgumentParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flightctl import viz_rerun as vz
+from flightctl.guidance import PHASE_NAMES
+from flightctl.results import RunResult
+from flightctl.runway import RUNWAYS
+
+rr = pytest.importorskip("rerun")
+from rerun.chunk import RrdReader  # noqa: E402
+
+RERUN_CLI = Path(sys.executable).with_name("rerun")
+KSC15 = RUNWAYS["KSC15"]
+
+
+def synthetic_run(n: int = 3000, rate_hz: float = 50.0, seed: int = 0, controller: str = "smc") -> RunResult:
+    """A plausible straight-in final: outer glideslope (20.5 deg to -6500 ft), pull-up onto the
+    1.5 deg inner glideslope (aim +1000 ft), flare, touchdown near x = 1500 ft, at 450 ft/s."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / rate_hz
+    v_fps = 450.0
+    x = -24000.0 + v_fps * t * (27000.0 / (v_fps * t[-1]))  # ends at +3000 ft
+    h_ogs = math.tan(math.radians(20.5)) * (-6500.0 - x)
+    h_igs = math.tan(math.radians(1.5)) * (1000.0 - x)
+    h = np.maximum(np.maximum(h_ogs, h_igs), 5.0)
+    y = 40.0 * np.exp(-t / 20.0) * np.cos(0.3 * t)
+    phase = np.where(x < -9000, 4, np.where(x < -4000, 5, np.where(h > 60, 6, np.where(h > 5.01, 7, 8)))).astype(np.float64)
+    c = {
+        "t_s": t, "phase": phase, "x_rwy_ft": x, "y_rwy_ft": y, "h_rwy_ft": h,
+        "keas_kt": 300.0 - 100.0 * (t / t[-1]) ** 2, "mach": 0.45 - 0.15 * t / t[-1],
+        "qbar_psf": 300.0 - 150.0 * (t / t[-1]) ** 2, "alpha_deg": 4.0 + 8.0 * t / t[-1],
+        "beta_deg": 0.3 * np.sin(0.7 * t), "phi_deg": 5.0 * np.sin(0.2 * t),
+        "theta_deg": -16.0 + 26.0 * t / t[-1], "psi_deg": 144.0 + 2.0 * np.sin(0.1 * t),
+        "psi_rwy_deg": 2.0 * np.sin(0.1 * t), "p_dps": np.cos(0.2 * t), "q_dps": 0.4 * np.sin(0.5 * t),
+        "r_dps": 0.2 * np.cos(0.1 * t), "nz_g": 0.94 + 0.05 * rng.standard_normal(n), "nz_cmd_g": np.full(n, 0.94),
+        "phi_cmd_deg": 5.0 * np.sin(0.2 * t - 0.1), "r_cmd_dps": np.zeros(n), "speedbrake_cmd_deg": 20.0 - 5.0 * t / t[-1],
+        "gear_pos_norm": np.clip((t - 45.0) / 5.0, 0.0, 1.0),
+        "wind_north_fps": -10.0 + np.sin(t), "wind_east_fps": 5.0 + 0.0 * t, "wind_down_fps": np.where((t > 10) & (t < 14), 15.0, 0.0),
+        "alpha_imposed_active": ((t > 10) & (t < 14)).astype(np.float64),
+    }
+    for k, s in enumerate(vz.SURFACES):
+        c[f"{s}_cmd_deg"] = 3.0 * np.sin(0.3 * t + k)
+        c[f"{s}_pos_deg"] = 3.0 * np.sin(0.3 * t + k - 0.05)
+    for ax in ("p", "q", "r"):
+        c[f"ctl_sigma_{ax}"] = 0.1 * rng.standard_normal(n)
+        c[f"ctl_dhat_{ax}"] = 0.01 * np.cumsum(rng.standard_normal(n)) / math.sqrt(n)
+    i_td = int(np.argmax(phase == 8))
+    events = [{"t_s": float(t[0]), "kind": "phase", "text": "OUTER_GLIDESLOPE"}]
+    for k in range(1, n):
+        if phase[k] != phase[k - 1]:
+            events.append({"t_s": float(t[k]), "kind": "phase", "text": PHASE_NAMES[int(phase[k])]})
+    events += [
+        {"t_s": 10.0, "kind": "gust_start", "text": "alpha-imposed gust 4 s"},
+        {"t_s": 14.0, "kind": "gust_end", "text": "gust over"},
+        {"t_s": float(t[i_td]), "kind": "touchdown", "text": "main gear contact"},
+        {"t_s": float(t[-1]), "kind": "status", "text": "landed"},
+    ]
+    summary = {
+        "scenario": "synthetic_final", "controller": controller, "status": "landed",
+        "touchdown": {"t_s": float(t[i_td]), "sink_rate_fps": 2.4, "keas_kt": 196.0, "x_rwy_ft": float(x[i_td]),
+                      "y_rwy_ft": float(y[i_td]), "phi_deg": 0.3, "theta_deg": 9.8, "beta_deg": 0.1, "heading_error_deg": 0.4},
+        "events": sorted(events, key=lambda e: e["t_s"]),
+    }
+    return RunResult(columns=c, summary=summary, phase_names=list(PHASE_NAMES))
+
+
+def read_recording(path: Path) -> dict[str, dict]:
+    """Entity path -> {"t_s": array, component name: list of per-row values} (temporal), and
+    "static:<path>" -> {component: values} for static chunks, via rerun.chunk.RrdReader."""
+    out: dict[str, dict] = {}
+    for chunk in RrdReader(path).stream():
+        rb = chunk.to_record_batch()
+        key = ("static:" if chunk.is_static else "") + chunk.entity_path
+        d = out.setdefault(key, {})
+        for fname in rb.schema.names:
+            if fname.startswith("rerun.controls"):
+                continue
+            col = rb.column(fname)
+            if fname == vz.TIMELINE:
+                vals = col.cast("int64").to_numpy() * 1e-9
+                d["t_s"] = np.concatenate((d.get("t_s", np.empty(0)), vals))
+            elif fname == "log_time":
+                continue
+            else:
+                d.setdefault(fname, []).extend(col.to_pylist())
+    return out
+
+
+def rrd_verify(path: Path) -> subprocess.CompletedProcess:
+    if not RERUN_CLI.exists():
+        pytest.skip(f"rerun CLI not found beside {sys.executable}")
+    return subprocess.run([str(RERUN_CLI), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120)
+
+
+@pytest.fixture(scope="module")
+def run_smc():
+    return synthetic_run(controller="smc")
+
+
+@pytest.fixture(scope="module")
+def saved_single(tmp_path_factory, run_smc):
+    path = tmp_path_factory.mktemp("rrd") / "smc.rrd"
+    rec = rr.RecordingStream(vz.APPLICATION_ID)
+    rec.save(str(path), default_blueprint=vz.blueprint(["smc"], run_smc.columns))
+    vz.log_run(rec, run_smc, KSC15, "smc")
+    rec.flush()
+    rec.disconnect()
+    return path, read_recording(path)
+
+
+def test_saved_recording_passes_rerun_verify(saved_single):
+    path, _ = saved_single
+    proc = rrd_verify(path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_every_column_reads_back_sample_for_sample(saved_single, run_smc):
+    _, data = saved_single
+    t = run_smc["t_s"]
+    for col, values in run_smc.columns.items():
+        if col == "t_s":
+            continue
+        ent = "/" + vz.timeseries_entity("smc", col)
+        assert ent in data, f"{ent} missing"
+        got = data[ent]
+        assert len(got["t_s"]) == len(t), col
+        np.testing.assert_allclose(got["t_s"], t, atol=1e-9, rtol=0, err_msg=col)  # ns-resolution timeline
+        np.testing.assert_array_equal(np.array([v[0] for v in got["Scalars:scalars"]]), values, err_msg=col)
+
+
+def test_documented_entity_paths(saved_single, run_smc):
+    _, data = saved_single
+    assert vz.timeseries_entity("smc", "nz_cmd_g") == "runs/smc/ts/nz/nz_cmd_g"
+    assert vz.timeseries_entity("smc", "left_wing_flap_pos_deg") == "runs/smc/ts/surfaces/left_wing_flap/left_wing_flap_pos_deg"
+    assert vz.timeseries_entity("smc", "ctl_sigma_q") == "runs/smc/ts/ctl/sigma/ctl_sigma_q"
+    for static in ("/", "/scene/runway/surface", "/scene/runway/threshold", "/scene/runway/centreline", "/scene/approach/ogs",
+                   "/scene/approach/igs", "/scene/approach/aim_points", "/runs/smc/hac", "/runs/smc/vehicle/body", "/runs/smc/trail"):
+        assert "static:" + static in data, static
+    n = len(run_smc)
+    veh = data["/runs/smc/vehicle"]
+    assert len(veh["t_s"]) == n
+    pos = np.array([v[0] for v in veh["Transform3D:translation"]])
+    np.testing.assert_allclose(pos, np.stack((run_smc["x_rwy_ft"], -run_smc["y_rwy_ft"], run_smc["h_rwy_ft"]), axis=1), rtol=1e-6, atol=1e-3)
+    # wind decimated to 5 Hz: one arrow per 0.2 s bin
+    wind = data["/runs/smc/wind"]
+    assert len(wind["t_s"]) == math.floor(run_smc["t_s"][-1] * 5.0) + 1
+    # runway rectangle: KSC15 is 15000 ft x 300 ft
+    corners = np.array(data["static:/scene/runway/surface"]["Mesh3D:vertex_positions"][0])
+    assert corners[:, 0].max() - corners[:, 0].min() == pytest.approx(15000.0)
+    assert corners[:, 1].max() - corners[:, 1].min() == pytest.approx(300.0)
+
+
+def test_events_text_log(saved_single, run_smc):
+    _, data = saved_single
+    ev = data["/runs/smc/events"]
+    expected = run_smc.summary["events"]
+    assert len(ev["t_s"]) == len(expected)
+    np.testing.assert_allclose(ev["t_s"], [e["t_s"] for e in expected], atol=1e-9)
+    texts = [v[0] for v in ev["TextLog:text"]]
+    td = next(s for s in texts if s.startswith("[touchdown]"))
+    assert "2.40 ft/s sink" in td and "196.0 KEAS" in td
+    assert "[status] landed" in texts
+    assert sum(s.startswith("[phase]") for s in texts) == 5
+
+
+def test_two_runs_overlay_distinguishable_by_name(tmp_path):
+    runs = [synthetic_run(controller="smc", seed=1), synthetic_run(n=2000, controller="pid", seed=2)]
+    dirs = []
+    for r, nm in zip(runs, ("smc", "pid")):
+        dirs.append(r.save(tmp_path / nm))
+    path = tmp_path / "both.rrd"
+    vz.replay(dirs, save=path, spawn=False)
+    assert rrd_verify(path).returncode == 0
+    data = read_recording(path)
+    for r, nm in zip(runs, ("smc", "pid")):
+        got = data["/" + vz.timeseries_entity(nm, "h_rwy_ft")]
+        assert len(got["t_s"]) == len(r)
+        np.testing.assert_array_equal([v[0] for v in got["Scalars:scalars"]], r["h_rwy_ft"])
+        # phase survives the parquet round trip (stored as names, read back as codes)
+        np.testing.assert_array_equal([v[0] for v in data["/" + vz.timeseries_entity(nm, "phase")]["Scalars:scalars"]], r["phase"])
+        assert "static:/runs/" + nm + "/vehicle/body" in data
+    assert len(RrdReader(path).blueprints()) == 1
+
+
+def test_replay_same_directory_names_made_unique(tmp_path):
+    r = synthetic_run(n=200)
+    a, b = r.save(tmp_path / "a" / "run"), r.save(tmp_path / "b" / "run")
+    path = tmp_path / "dup.rrd"
+    vz.replay([a, b], save=path)
+    data = read_recording(path)
+    assert "/runs/run/ts/nz/nz_g" in data and "/runs/run_2/ts/nz/nz_g" in data
+
+
+def test_unwritable_save_path_warns_once_and_flight_continues(tmp_path, run_smc):
+    blocker = tmp_path / "not_a_dir"
+    blocker.write_text("")
+    warnings: list[str] = []
+    s = vz.LiveStreamer("save", blocker / "x.rrd", name="smc", warn=warnings.append)
+    assert not s.enabled
+    for k in range(0, 1000, 100):  # the loop keeps pushing: silently ignored
+        s.push({c: v[k:k + 100] for c, v in run_smc.columns.items()})
+    s.close(run_smc)
+    assert len(warnings) == 1 and "rerun streaming (save) disabled" in warnings[0] and "\n" not in warnings[0]
+    assert s.rows_pushed == 0
+
+
+def test_connect_to_nothing_warns_fast(run_smc):
+    import socket
+
+    with socket.socket() as sock:  # a port with no listener
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    warnings: list[str] = []
+    s = vz.LiveStreamer("connect", f"rerun+http://127.0.0.1:{port}/proxy", warn=warnings.append)
+    s.push({c: v[:10] for c, v in run_smc.columns.items()})
+    assert not s.enabled and len(warnings) == 1 and "no Rerun viewer/server" in warnings[0]
+
+
+def test_spawn_without_display_warns(monkeypatch):
+    if not sys.platform.startswith("linux"):
+        pytest.skip("display check is Linux-only")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    warnings: list[str] = []
+    s = vz.LiveStreamer("spawn", warn=warnings.append)
+    assert not s.enabled and "no display" in warnings[0]
+
+
+def test_live_stream_to_file_matches_run(tmp_path, run_smc):
+    path = tmp_path / "live.rrd"
+    warnings: list[str] = []
+    s = vz.LiveStreamer("save", path, name="live", phase_names=run_smc.phase_names, warn=warnings.append)
+    n, step = len(run_smc), 50
+    for k in range(0, n, step):
+        s.push({c: v[k:k + step] for c, v in run_smc.columns.items()})
+    s.close(run_smc)
+    assert s.enabled and not warnings and s.rows_pushed == n
+    assert rrd_verify(path).returncode == 0
+    data = read_recording(path)
+    got = data["/" + vz.timeseries_entity("live", "nz_g")]
+    np.testing.assert_array_equal([v[0] for v in got["Scalars:scalars"]], run_smc["nz_g"])
+    assert len(data["/runs/live/vehicle"]["t_s"]) == n
+    # the same 5 Hz wind decimation as log_run, across push boundaries
+    assert len(data["/runs/live/wind"]["t_s"]) == math.floor(run_smc["t_s"][-1] * 5.0) + 1
+    assert len(data["/runs/live/events"]["t_s"]) == len(run_smc.summary["events"])
+    assert "static:/runs/live/trail" in data
+
+
+def test_attitude_quaternion_nose_direction():
+    """World <- body rotation: the nose (1, 0, 0) goes to (cos th cos psi, -cos th sin psi, sin th)."""
+    phi, th, psi = np.array([30.0, -10.0, 70.0]), np.array([10.0, -20.0, 5.0]), np.array([45.0, -120.0, 170.0])
+    q = vz.attitude_quaternions_xyzw(phi, th, psi)
+    x, y, z, w = q.T
+    nose = np.stack((1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)), axis=1)
+    tr, pr = np.radians(th), np.radians(psi)
+    np.testing.assert_allclose(nose, np.stack((np.cos(tr) * np.cos(pr), -np.cos(tr) * np.sin(pr), np.sin(tr)), axis=1), atol=1e-12)
+    # right wing (0, -1, 0 in FLU) goes down for a positive bank at zero pitch and heading
+    q = vz.attitude_quaternions_xyzw(np.array([30.0]), np.array([0.0]), np.array([0.0]))
+    x, y, z, w = q[0]
+    right_wing_z = -(2 * (y * z + w * x))
+    assert right_wing_z == pytest.approx(-math.sin(math.radians(30.0)))
+
+
+def test_wind_world_axes():
+    """A wind blowing along the runway heading (144 deg true) is +x; blowing 90 deg right of it is
+    -y in the world (y left); a downdraft is -z."""
+    h = math.radians(KSC15.heading_true_deg)
+    w = vz.wind_world([10 * math.cos(h), 10 * math.cos(h + math.pi / 2)], [10 * math.sin(h), 10 * math.sin(h + math.pi / 2)], [0.0, 3.0],
+                      KSC15.heading_true_deg)
+    np.testing.assert_allclose(w, [[10.0, 0.0, 0.0], [0.0, -10.0, -3.0]], atol=1e-12)
+
+
+def test_hac_spiral_exit_and_radius():
+    """Spiral HAC (guidance geometry): exit on the centreline at x_exit, R(theta) = Rf + k theta^2."""
+    g = vz.ApproachGeometry()
+    for side in (-1, 1):
+        tr = vz.hac_ground_track(g, side, n=5)  # theta = 0, 90, ..., 360
+        np.testing.assert_allclose(tr[0], [g.hac_x_exit_ft, 0.0], atol=1e-9)
+        r = np.hypot(tr[:, 0] - g.hac_x_exit_ft, tr[:, 1] - side * g.hac_rf_ft)
+        np.testing.assert_allclose(r, g.hac_rf_ft + g.hac_k_ftpdeg2 * np.array([0, 90, 180, 270, 360.0]) ** 2)
+        # a quarter turn before the exit the vehicle is abeam the centre, upstream (x < x_exit)
+        assert tr[1, 0] < g.hac_x_exit_ft and tr[1, 1] == pytest.approx(side * g.hac_rf_ft)
+
+
+def test_bad_input_one_line_errors(run_smc):
+    with pytest.raises(ValueError, match="run name 'a/b'"):
+        vz.log_run(rr.RecordingStream("x"), run_smc, KSC15, "a/b")
+    with pytest.raises(ValueError, match="sink = 'tcp'"):
+        vz.LiveStreamer("tcp")
+    with pytest.raises(ValueError, match="hac_side"):
+        vz.ApproachGeometry(hac_side=2)
+
+
+def test_cli_hooks_choose_the_sink(tmp_path):
+    p = ArgumentParser()
+    vz.add_rerun_args(p)
+    assert vz.open_stream(p.parse_args([])) is None
+    warnings: list[str] = []
+    s = vz.open_stream(p.parse_args(["--rerun-save", str(tmp_path / "f.rrd")]), name="smc", warn=warnings.append)
+    assert s.sink == "save" and s.enabled and not warnings
+    s.close()
+    assert p.parse_args(["--rerun-connect"]).rerun_connect == vz.DEFAULT_CONNECT_URL
+    with pytest.raises(SystemExit):
+        p.parse_args(["--rerun", "--rerun-save", "x.rrd"])
+    q = ArgumentParser()
+    vz.add_replay_args(q)
+    a = q.parse_args(["r1", "r2", "--save", "o.rrd"])
+    assert a.run_dirs == ["r1", "r2"] and a.save == "o.rrd"
