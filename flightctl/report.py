@@ -183,11 +183,21 @@ def _num(v, fmt="{:.3g}") -> str:
     return fmt.format(v)
 
 
+ABOUT_EQUAL = 0.05
+"""RMS ratios within 1 +- 0.05 are called "about equal" in the headline."""
+
+
 def headline_lines(case: Case) -> list[str]:
-    """One sentence per channel (and scope) of each comparison: who did better, by what ratio."""
+    """One sentence per channel (and scope) of each comparison: who did better, by what ratio
+    (RMS of the tracking error; ratio = first / other), with a caution when the two flights did
+    not both land (their whole-flight spans then differ)."""
     lines = []
     for cmp_ in case.comparisons:
         a, b = cmp_["names"]
+        ma, mb = case.metrics[a], case.metrics[b]
+        if ma["status"] != "landed" or mb["status"] != "landed":
+            lines.append(f"caution: {a} {ma['status']} at {_num(ma['flight_end_s'], '{:.1f}')} s, {b} {mb['status']} at "
+                         f"{_num(mb['flight_end_s'], '{:.1f}')} s: the whole-flight errors cover different spans")
         for ch, entry in cmp_["channels"].items():
             label = CHANNEL_LABELS[ch][0]
             for scope, e in entry.items():
@@ -197,16 +207,22 @@ def headline_lines(case: Case) -> list[str]:
                 if ra is None:
                     lines.append(f"{label} ({where}): no comparison (RMS {a} {_num(r[a])}, {b} {_num(r[b])} {e['unit']})")
                     continue
-                if ra == 1.0:
-                    verdict = f"{a} and {b} equal"
+                if abs(ra - 1.0) <= ABOUT_EQUAL:
+                    verdict = f"{a} and {b} about equal (RMS {a}/{b} = {_num(ra, '{:.2f}')})"
                 elif ra < 1.0:
                     verdict = f"{a} better by {_num(1 / ra if ra > 0 else math.inf, '{:.2f}')}x (RMS {a}/{b} = {_num(ra, '{:.2f}')})"
                 else:
                     verdict = f"{b} better by {_num(ra, '{:.2f}')}x (RMS {a}/{b} = {_num(ra, '{:.2f}')})"
                 lines.append(f"{label} ({where}): {verdict}: {_num(r[a])} vs {_num(r[b])} {e['unit']}; "
                              f"max {_num(e['max_abs'][a])} vs {_num(e['max_abs'][b])} {e['unit']}")
-        td = cmp_["touchdown_all_pass"]
-        lines.append("touchdown within all limits: " + ", ".join(f"{k} {'yes' if v else 'no'}" for k, v in td.items()))
+
+        def td_word(m):
+            t = m["touchdown"]
+            if not t["touched_down"]:
+                return "no touchdown"
+            return "yes" if t["all_pass"] else f"no ({t['n_fail']} of {len(t['checks'])} limits failed)"
+
+        lines.append(f"touchdown within all limits: {a} {td_word(ma)}, {b} {td_word(mb)}")
     return lines
 
 
@@ -323,6 +339,13 @@ def _shade(ax, run: RunResult, color="0.85"):
         ax.axvspan(a, b, color=color, alpha=0.5, lw=0)
 
 
+def _touchdown_lines(ax, case: "Case", colors):
+    for c, run in case.runs.items():
+        td = (run.summary or {}).get("touchdown") or {}
+        if td.get("t_s") is not None:
+            ax.axvline(float(td["t_s"]), color=colors[c], lw=0.8, ls=":")
+
+
 def _tracking_axes(axes, case: Case, colors, t_range=None):
     for ax, (ch, (label, meas, cmd, unit)) in zip(axes, CHANNEL_LABELS.items()):
         for c, run in case.runs.items():
@@ -348,9 +371,10 @@ def fig_tracking(case: Case, colors) -> Figure:
     first = next(iter(case.runs.values()))
     for ax in axes:
         _shade(ax, first)
+        _touchdown_lines(ax, case, colors)
     fig.suptitle(f"{case.scenario}: guidance command and response")
     return Figure("tracking", "Guidance command against response (Nz, roll angle, yaw rate)",
-                  "Dashed: command from the guidance; solid: response. Shaded: gust active.",
+                  "Dashed: command from the guidance; solid: response. Shaded: gust active; dotted vertical: touchdown.",
                   f"{_slug(case.scenario)}-tracking.png", _png(fig))
 
 
@@ -416,7 +440,9 @@ def fig_internals(case: Case, controller: str) -> Figure | None:
         ax.legend(loc="best", fontsize=6, ncol=min(4, len(cols)))
     axes[-1, 0].set_xlabel("t (s)")
     fig.suptitle(f"{case.scenario}: {controller} internal variables (ctl_*)")
-    return Figure(f"internals-{controller}", f"{controller}: sliding variables and disturbance estimates",
+    smc_like = any(label != "other controller telemetry" for label, _ in groups)
+    return Figure(f"internals-{controller}",
+                  f"{controller}: " + ("sliding variables and disturbance estimates" if smc_like else "controller telemetry (ctl_*)"),
                   f"The {controller} run's ctl_ columns grouped: ctl_sigma_*, ctl_s_* (sliding variables), "
                   "ctl_dhat_* (SMDO disturbance estimates), others.",
                   f"{_slug(case.scenario)}-internals-{_slug(controller)}.png", _png(fig))

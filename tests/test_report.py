@@ -139,6 +139,8 @@ def test_numbers_are_the_metrics_modules_closed_forms(built):
     assert any(h.startswith(f"Nz (whole flight): smc better by {1 / ratio:.2f}x") for h in case["headline"])
     assert any(h.startswith("roll angle (whole flight): smc better by 2.00x") for h in case["headline"])
     assert any(h.startswith("yaw rate (gust window): smc better by 3.00x") for h in case["headline"])
+    assert "touchdown within all limits: smc yes, pid no (1 of 6 limits failed)" in case["headline"]
+    assert not any(h.startswith("caution") for h in case["headline"])  # both landed
     # the CSV holds the same numbers
     rows = list(csv.DictReader(open(out / "metrics.csv")))
     row = next(r for r in rows if (r["scenario"], r["controller"], r["scope"], r["group"], r["item"], r["metric"])
