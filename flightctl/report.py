@@ -60,6 +60,7 @@ SURFACE_GROUPS = (
 )
 CTL_GROUPS = (("sliding variables sigma", "ctl_sigma_"), ("sliding variables s", "ctl_s_"),
               ("disturbance estimates dhat", "ctl_dhat_"))
+GUST_SURFACES = (("left_wing_flap", "-"), ("left_lower_body_flap", "-."), ("rudder", ":"))
 FIGURE_KINDS = ("tracking", "surfaces", "internals", "gust", "groundtrack", "profiles")
 """Figure kinds per case, in report order (``internals`` one per controller run with ctl_
 columns; ``gust`` only with a gust window; the others always)."""
@@ -273,24 +274,50 @@ def table_touchdown(case: Case) -> tuple[list[str], list[list[str]]]:
 
 
 def table_surfaces(case: Case) -> tuple[list[str], list[list[str]]]:
+    """Whole flight; with a gust window, its mean |rate| and rate-saturated time as two more columns."""
+    gust = any(m.get("gust_window") for m in case.metrics.values())
     head = ["controller", "surface", "mean abs rate (deg/s)", "max abs rate (deg/s)", "rate sat (% time)",
             "position sat (% time)", "at low stop (%)", "at high stop (%)"]
+    if gust:
+        head += ["gust: mean abs rate (deg/s)", "gust: rate sat (% time)"]
     rows = []
 
     def pct(v):
         return _num(None if v is None else 100.0 * v, "{:.1f}")
 
     for c, m in case.metrics.items():
+        gw = (m.get("gust_window") or {}).get("surfaces", {})
         for s, e in m["surfaces"].items():
-            rows.append([c, s, _num(e["mean_abs_rate_dps"], "{:.2f}"), _num(e["max_abs_rate_dps"], "{:.1f}"),
-                         pct(e["rate_sat_frac"]), pct(e["pos_sat_frac"]), pct(e["pos_sat_lo_frac"]),
-                         pct(e["pos_sat_hi_frac"])])
+            row = [c, s, _num(e["mean_abs_rate_dps"], "{:.2f}"), _num(e["max_abs_rate_dps"], "{:.1f}"),
+                   pct(e["rate_sat_frac"]), pct(e["pos_sat_frac"]), pct(e["pos_sat_lo_frac"]),
+                   pct(e["pos_sat_hi_frac"])]
+            if gust:
+                g = gw.get(s, {})
+                row += [_num(g.get("mean_abs_rate_dps"), "{:.2f}"), pct(g.get("rate_sat_frac"))]
+            rows.append(row)
+    return head, rows
+
+
+EXCURSION_LABELS = {"phi_max_abs_deg": "max |phi| (deg)", "phi_unwrapped_max_abs_deg": "max |phi| unwrapped (deg)",
+                    "p_max_abs_dps": "max |p| (deg/s)", "r_max_abs_dps": "max |r| (deg/s)"}
+
+
+def table_excursions(case: Case) -> tuple[list[str], list[list[str]]]:
+    head = ["controller", "scope"] + list(EXCURSION_LABELS.values())
+    rows = []
+    for c, m in case.metrics.items():
+        scopes = [("whole flight", m["excursions"])]
+        if m.get("gust_window"):
+            scopes.append(("gust window", m["gust_window"]["excursions"]))
+        for scope, e in scopes:
+            rows.append([c, scope] + [_num(e.get(k), "{:.1f}") for k in EXCURSION_LABELS])
     return head, rows
 
 
 TABLES = (("Status", table_status), ("Tracking errors (|measured - command|, whole flight and gust window)", table_tracking),
+          ("Peak excursions", table_excursions),
           ("Touchdown conditions against the limits", table_touchdown),
-          ("Surface activity (whole flight)", table_surfaces))
+          ("Surface activity (whole flight; gust window where there is one)", table_surfaces))
 
 
 def _md_table(head, rows) -> str:
@@ -360,7 +387,6 @@ def _tracking_axes(axes, case: Case, colors, t_range=None):
         ax.set_ylabel(f"{label} ({unit})")
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc="best", fontsize=7, ncol=2)
-    axes[-1].set_xlabel("t (s)")
 
 
 def fig_tracking(case: Case, colors) -> Figure:
@@ -368,6 +394,7 @@ def fig_tracking(case: Case, colors) -> Figure:
 
     fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
     _tracking_axes(axes, case, colors)
+    axes[-1].set_xlabel("t (s)")
     first = next(iter(case.runs.values()))
     for ax in axes:
         _shade(ax, first)
@@ -456,7 +483,7 @@ def fig_gust(case: Case, colors) -> Figure | None:
         return None
     t0 = min(w["t0_s"] for w in windows)
     t1 = max(w["t1_s"] for w in windows)
-    fig, axes = plt.subplots(5, 1, figsize=(9, 10), sharex=True)
+    fig, axes = plt.subplots(6, 1, figsize=(9, 12), sharex=True)
     _tracking_axes(axes[:3], case, colors, (t0, t1))
     for c, run in case.runs.items():
         t = run["t_s"]
@@ -468,18 +495,25 @@ def fig_gust(case: Case, colors) -> Figure | None:
         if "wind_north_fps" in run.columns and "wind_east_fps" in run.columns:
             axes[4].plot(t[sel], np.hypot(run["wind_north_fps"][sel], run["wind_east_fps"][sel]), ":",
                          color=colors[c], lw=1.0, label=f"{c} horizontal")
+        for name, ls in GUST_SURFACES:
+            if f"{name}_pos_deg" in run.columns:
+                axes[5].plot(t[sel], run[f"{name}_pos_deg"][sel], ls, color=colors[c], lw=1.0, label=f"{c} {name}")
     axes[3].set_ylabel("alpha (deg)")
     axes[4].set_ylabel("wind (ft/s)")
-    axes[4].set_xlabel("t (s)")
+    axes[5].set_ylabel("surface position (deg)")
+    axes[5].set_xlabel("t (s)")
+    axes[5].legend(fontsize=6, ncol=2)
     for ax in axes:
         _shade(ax, next(iter(case.runs.values())))
+        _touchdown_lines(ax, case, colors)
         ax.grid(True, alpha=0.3)
         ax.set_xlim(t0, t1)
     axes[3].legend(fontsize=7)
     axes[4].legend(fontsize=7, ncol=2)
     fig.suptitle(f"{case.scenario}: gust window {t0:.1f} - {t1:.1f} s")
     return Figure("gust", f"Gust window zoom [{t0:.1f}, {t1:.1f}] s",
-                  "Command (dashed) and response (solid), angle of attack and wind; shaded: gust active.",
+                  "Command (dashed) and response (solid), angle of attack, wind and surface positions "
+                  "(left wing flap solid, left lower body flap dash-dot, rudder dotted); shaded: gust active.",
                   f"{_slug(case.scenario)}-gust.png", _png(fig))
 
 
