@@ -87,7 +87,9 @@ def initial_condition(sim: Simulation, scenario) -> InitialCondition:
                 10.0 * sim.get("m_aero") / (qs * sim["metrics/cbarw-ft"])]
 
     sol = least_squares(res, x0=[8.0, 0.0], bounds=([-2.0, -30.0], [25.0, 30.0]), xtol=1e-10, ftol=1e-10)
-    return make(float(sol.x[0]), float(sol.x[1]))
+    ic = make(float(sol.x[0]), float(sol.x[1]))
+    ic.trim_virtual_deg = (float(sol.x[1]), 0.0, 0.0)  # (pitch, roll, yaw) virtual deflections
+    return ic
 
 
 def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, streamer=None, progress=None) -> RunResult:
@@ -121,6 +123,9 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     meas = sensors.measure(truth)
     guid.reset(meas)
     gcmd: GuidanceCommand = guid.step(meas)
+    # Bumpless start: the autopilot learns the trim deflections the flight starts with.
+    if hasattr(autopilot, "trim_virtual_deg"):
+        autopilot.trim_virtual_deg = ic.trim_virtual_deg
     autopilot.reset(meas, gcmd)
     mixer = NasaMixer()
     rate = sim.rate_hz

@@ -1,0 +1,328 @@
+"""The SMC/SMDO autopilot: the seed chapter's multiple-loop design (eqs. 8.44-8.62) on the HL-20.
+
+Pure computation (no jsbsim, no I/O); plain floats per step.
+
+Outer loop (eqs. 8.49-8.55), channels Nz and phi
+------------------------------------------------
+We track the normal load factor Nz itself (Nz = -Az/g, positive up; the state's
+``nz_g``), not Az: same loop, sign flipped, units of g. The quasi-cascade model
+(8.44) for this vehicle is
+
+    d/dt [Nz ]   [ b_p  b_q        ] [p]   [f_Nz ]
+         [phi] = [ 1    tan(th)s(ph)] [q] + [f_phi]
+
+The phi row is the kinematics of eq. 8.40 (the r cos(phi) tan(theta) term goes
+into f_phi). The Nz row, garbled in the chapter, is derived for the HL-20 in
+docs/smc_autopilot.md: Nz = qbar S C_N / W, and to first order only alpha moves
+C_N on the control time scale, so dNz/dt = (qbar S C_Nalpha / W) alpha_dot; with
+alpha_dot = q - tan(beta)(p cos(alpha) + r sin(alpha)) + (terms free of p, q),
+
+    b_q = qbar S C_Nalpha / W              [g per rad/s per s]
+    b_p = -b_q tan(beta) cos(alpha)
+
+C_Nalpha comes from the onboard effectiveness tables (flightctl.effectiveness),
+never from JSBSim. With sigma_i = e_i = command - output (8.50),
+sigma_dot = d - lambda, lambda = B [p, q] (8.51), d = command rate - f, and the
+virtual controls are  [p_c, q_c] = B^-1 (d_hat + K sigma)  (8.49).
+
+Inner loop (eqs. 8.56-8.62), channels p, q, r
+---------------------------------------------
+sigma_L = p_c - p, sigma_M = q_c - q, sigma_N = r_c + r_cSAS - r with the
+turn-coordination SAS r_cSAS = (g/U) sin(phi) (8.57, 8.58). Euler's equations
+without products of inertia give the known coupling terms:
+    p_dot = (Iyy-Izz)/Ixx q r + L + f_L,  q_dot = (Izz-Ixx)/Iyy p r + M + f_M,
+    r_dot = (Ixx-Iyy)/Izz p q + N + f_N,
+so the angular-acceleration commands are (8.59)
+    L_c = f~_L - (Iyy-Izz)/Ixx q r + K_L sigma_L   (likewise M_c, N_c),
+f~ being the SMDO estimate of the lumped disturbance (command rate minus every
+unmodelled moment: the whole bare-airframe aerodynamics, actuator lag, gusts).
+
+Observers (8.52-8.55, 8.60-8.62): one super-twisting SMDO per channel
+(flightctl.smc.SuperTwistingSMDO, implicit discretization), s = sigma + z,
+z_dot = lambda - v; the known rate of sigma is -lambda, where for the inner loop
+lambda is the coupling plus the angular acceleration the allocated (clamped)
+virtual deflections produce by the onboard model (so saturation does not wind
+the estimate up). The estimate used in the control laws is the injection v
+through a first-order filter of time constant tau_i: condition (c) of sec. 8.3.3
+is about these filters.
+
+B_A (8.47): L_c, M_c, N_c -> virtual deflections through the onboard model's
+3x3 inverse (flightctl.effectiveness.EffectivenessModel.virtual_commands).
+
+Parameter conditions of sec. 8.3.3, checked at construction:
+  (a) K_i > 0 for every channel;
+  (b) K_i > K_j for every inner i in (L, M, N) and outer j in (Nz, phi);
+  (c) 1/tau_i > K_j for every observer i and outer gain j.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ..effectiveness import EffectivenessModel
+from ..smc import SuperTwistingSMDO
+from ..state import GuidanceCommand, VehicleState
+from .base import VirtualCommand
+
+G0_FPS2 = 32.174049
+DEG = math.pi / 180.0
+VIRTUAL_LIMIT_DEG = 30.0
+
+
+class SmcConfigError(ValueError):
+    """A configuration that violates one of the seed's parameter conditions (a)-(c)."""
+
+
+@dataclass(frozen=True)
+class SmcConfig:
+    # sliding-surface gains, 1/s (8.49, 8.59)
+    k_nz: float = 1.0
+    k_phi: float = 0.8
+    k_p: float = 4.0
+    k_q: float = 4.0
+    k_r: float = 3.0
+    # bounds on the derivative of each lumped disturbance (super-twisting gains 1.5 sqrt(L), 1.1 L)
+    l_nz: float = 2.0  # g/s^2
+    l_phi: float = 1.0  # rad/s^2
+    l_p: float = 5.0  # rad/s^3
+    l_q: float = 3.0
+    l_r: float = 2.0
+    # time constants of the estimate filters, s (condition (c))
+    tau_nz: float = 0.5
+    tau_phi: float = 0.5
+    tau_p: float = 0.3
+    tau_q: float = 0.3
+    tau_r: float = 0.3
+    # virtual rate command limits
+    p_c_max_dps: float = 20.0
+    q_c_max_dps: float = 15.0
+    rate_hz: float = 60.0
+    # onboard actuator model of eq. 8.43 (first-order lag tau, plus the rate limit), used for
+    # the angular acceleration the surfaces actually deliver in the observers' known rate
+    actuator_tau_s: float = 0.05
+    actuator_rate_dps: float = 30.0
+    # vehicle (reference README): weight and inertias
+    weight_lb: float = 19100.0
+    ixx: float = 7512.0
+    iyy: float = 33594.0
+    izz: float = 35644.0
+    area_ft2: float = 286.45
+
+    def check(self) -> None:
+        outer = {"K_Nz": self.k_nz, "K_phi": self.k_phi}
+        inner = {"K_L": self.k_p, "K_M": self.k_q, "K_N": self.k_r}
+        for name, k in {**outer, **inner}.items():
+            if not k > 0.0:
+                raise SmcConfigError(f"SMC/SMDO condition (a) violated: {name} = {k} must be > 0")
+        for ni, ki in inner.items():
+            for no, ko in outer.items():
+                if not ki > ko:
+                    raise SmcConfigError(f"SMC/SMDO condition (b) violated: inner {ni} = {ki} must exceed outer {no} = {ko}")
+        taus = {"tau_Nz": self.tau_nz, "tau_phi": self.tau_phi, "tau_L": self.tau_p, "tau_M": self.tau_q, "tau_N": self.tau_r}
+        for nt, tau in taus.items():
+            if not tau > 0.0:
+                raise SmcConfigError(f"SMC/SMDO: {nt} = {tau} must be > 0")
+            for no, ko in outer.items():
+                if not 1.0 / tau > ko:
+                    raise SmcConfigError(f"SMC/SMDO condition (c) violated: 1/{nt} = {1.0 / tau:.3g} must exceed {no} = {ko}")
+        for name in ("l_nz", "l_phi", "l_p", "l_q", "l_r", "p_c_max_dps", "q_c_max_dps", "rate_hz"):
+            if not getattr(self, name) > 0.0:
+                raise SmcConfigError(f"SMC/SMDO: {name} = {getattr(self, name)} must be > 0")
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x
+
+
+class _Channel:
+    """One SMC/SMDO channel: sliding variable, observer, filtered estimate."""
+
+    __slots__ = ("obs", "tau", "sigma", "d_f", "lam")
+
+    def __init__(self, L: float, tau: float):
+        self.obs = SuperTwistingSMDO(L)
+        self.tau = tau
+        self.sigma = 0.0
+        self.d_f = 0.0
+        self.lam = 0.0  # the known part lambda held over the coming interval
+
+    def reset(self, sigma: float, d0: float) -> None:
+        self.obs.reset(sigma, d0)
+        self.sigma = sigma
+        self.d_f = d0
+        self.lam = 0.0
+
+    def update(self, sigma: float, dt: float) -> float:
+        self.sigma = sigma
+        v = self.obs.step(sigma, -self.lam, dt)
+        a = dt / (self.tau + dt)
+        self.d_f += a * (v - self.d_f)
+        return self.d_f
+
+
+class SmcAutopilot:
+    """Cascaded SMC/SMDO (seed sec. 8.3.3) with the onboard effectiveness model."""
+
+    name = "smc"
+    telemetry_names = (
+        "sigma_nz", "sigma_phi", "s_nz", "s_phi", "dhat_nz", "dhat_phi",
+        "p_c_dps", "q_c_dps", "r_c_total_dps",
+        "sigma_p", "sigma_q", "sigma_r", "s_p", "s_q", "s_r", "dhat_p", "dhat_q", "dhat_r",
+        "L_c_rps2", "M_c_rps2", "N_c_rps2", "b_q_nz", "r_sas_dps",
+    )
+
+    def __init__(self, config: SmcConfig | None = None, model: EffectivenessModel | None = None):
+        self.cfg = config or SmcConfig()
+        self.cfg.check()
+        self.rate_hz = self.cfg.rate_hz
+        self.model = model or EffectivenessModel()
+        c = self.cfg
+        self.ch_nz = _Channel(c.l_nz, c.tau_nz)
+        self.ch_phi = _Channel(c.l_phi, c.tau_phi)
+        self.ch_p = _Channel(c.l_p, c.tau_p)
+        self.ch_q = _Channel(c.l_q, c.tau_q)
+        self.ch_r = _Channel(c.l_r, c.tau_r)
+        self.out = VirtualCommand()
+        self.p_c = self.q_c = self.r_tot = 0.0
+        self.L_c = self.M_c = self.N_c = 0.0
+        self.b_q = 0.0
+        self.r_sas = 0.0
+        self.act = [0.0, 0.0, 0.0]  # modelled virtual deflections (pitch, roll, yaw), deg
+
+    # ------------------------------------------------------------- helpers
+    def _outer_matrix(self, s: VehicleState, sb_deg: float) -> tuple[float, float, float, float]:
+        c = self.cfg
+        cna = self.model.cn_alpha_per_rad(s.mach, s.alpha_deg, sb_deg)
+        b_q = max(s.qbar_psf, 1.0) * c.area_ft2 * cna / c.weight_lb
+        b_p = -b_q * math.tan(s.beta_deg * DEG) * math.cos(s.alpha_deg * DEG)
+        th, ph = s.theta_deg * DEG, s.phi_deg * DEG
+        return b_p, b_q, 1.0, math.tan(th) * math.sin(ph)
+
+    def reset(self, s: VehicleState, cmd: GuidanceCommand) -> None:
+        """Bumpless start: sigma from the current state; every estimate is initialised
+        so that the first command reproduces the current virtual deflection (zero here:
+        the loop's allocator starts from its own trim), i.e. the observers absorb trim."""
+        sb = cmd.speedbrake_cmd_deg
+        b_p, b_q, c21, c22 = self._outer_matrix(s, sb)
+        self.b_q = b_q
+        # outer: choose d0 so that the first [p_c, q_c] equals the current [p, q]
+        lam_nz = b_p * s.p_rps + b_q * s.q_rps
+        lam_phi = c21 * s.p_rps + c22 * s.q_rps
+        sig_nz = cmd.nz_cmd_g - s.nz_g
+        sig_phi = (cmd.phi_cmd_deg - s.phi_deg) * DEG
+        self.ch_nz.reset(sig_nz, lam_nz - self.cfg.k_nz * sig_nz)
+        self.ch_phi.reset(sig_phi, lam_phi - self.cfg.k_phi * sig_phi)
+        # inner: d0 reproduces the current (trim) deflections, which the caller gives via
+        # trim_virtual_deg (default zero), with zero sliding variables
+        self.ch_p.reset(0.0, 0.0)
+        self.ch_q.reset(0.0, 0.0)
+        self.ch_r.reset(0.0, 0.0)
+        self._trim = self.trim_virtual_deg
+        b = self.model.virtual_b(s.mach, s.alpha_deg, sb, max(s.qbar_psf, 1.0))
+        roll0, pitch0, yaw0 = self._trim[1], self._trim[0], self._trim[2]
+        acc = [b[i][0] * roll0 + b[i][1] * pitch0 + b[i][2] * yaw0 for i in range(3)]
+        c = self.cfg
+        cp = (c.iyy - c.izz) / c.ixx * s.q_rps * s.r_rps
+        cq = (c.izz - c.ixx) / c.iyy * s.p_rps * s.r_rps
+        cr = (c.ixx - c.iyy) / c.izz * s.p_rps * s.q_rps
+        self.ch_p.reset(0.0, acc[0] + cp)
+        self.ch_q.reset(0.0, acc[1] + cq)
+        self.ch_r.reset(0.0, acc[2] + cr)
+        self.p_c, self.q_c = s.p_rps, s.q_rps
+        self.act = [pitch0, roll0, yaw0]
+
+    trim_virtual_deg = (0.0, 0.0, 0.0)  # (pitch, roll, yaw) at reset; set by the loop if known
+
+    def step(self, s: VehicleState, cmd: GuidanceCommand, dt_s: float) -> VirtualCommand:
+        c = self.cfg
+        sb = cmd.speedbrake_cmd_deg
+        # ---------------------------------------------------------- outer loop
+        b_p, b_q, c21, c22 = self._outer_matrix(s, sb)
+        self.b_q = b_q
+        sig_nz = cmd.nz_cmd_g - s.nz_g
+        sig_phi = (cmd.phi_cmd_deg - s.phi_deg) * DEG
+        d_nz = self.ch_nz.update(sig_nz, dt_s)
+        d_phi = self.ch_phi.update(sig_phi, dt_s)
+        a1 = d_nz + c.k_nz * sig_nz
+        a2 = d_phi + c.k_phi * sig_phi
+        det = b_p * c22 - b_q * c21
+        if abs(det) < 1e-6:
+            det = -1e-6
+        p_c = (c22 * a1 - b_q * a2) / det
+        q_c = (-c21 * a1 + b_p * a2) / det
+        pmax, qmax = c.p_c_max_dps * DEG, c.q_c_max_dps * DEG
+        p_c = _clamp(p_c, -pmax, pmax)
+        q_c = _clamp(q_c, -qmax, qmax)
+        self.p_c, self.q_c = p_c, q_c
+        # known parts held over the next interval (8.51)
+        self.ch_nz.lam = b_p * s.p_rps + b_q * s.q_rps
+        self.ch_phi.lam = c21 * s.p_rps + c22 * s.q_rps
+        # ---------------------------------------------------------- inner loop
+        u = max(s.vtas_fps, 50.0)
+        self.r_sas = G0_FPS2 / u * math.sin(s.phi_deg * DEG)
+        r_tot = cmd.r_cmd_dps * DEG + self.r_sas
+        self.r_tot = r_tot
+        sp = p_c - s.p_rps
+        sq = q_c - s.q_rps
+        sr = r_tot - s.r_rps
+        dp = self.ch_p.update(sp, dt_s)
+        dq = self.ch_q.update(sq, dt_s)
+        dr = self.ch_r.update(sr, dt_s)
+        cp = (c.iyy - c.izz) / c.ixx * s.q_rps * s.r_rps
+        cq = (c.izz - c.ixx) / c.iyy * s.p_rps * s.r_rps
+        cr = (c.ixx - c.iyy) / c.izz * s.p_rps * s.q_rps
+        L_c = dp - cp + c.k_p * sp
+        M_c = dq - cq + c.k_q * sq
+        N_c = dr - cr + c.k_r * sr
+        self.L_c, self.M_c, self.N_c = L_c, M_c, N_c
+        # ---------------------------------------------------------- B_A (8.47)
+        qbar = max(s.qbar_psf, 1.0)
+        pitch, roll, yaw = self.model.virtual_commands(s.mach, s.alpha_deg, sb, qbar, L_c, M_c, N_c)
+        lim = VIRTUAL_LIMIT_DEG
+        pitch, roll, yaw = _clamp(pitch, -lim, lim), _clamp(roll, -lim, lim), _clamp(yaw, -lim, lim)
+        # angular accelerations the surfaces deliver over the next interval, by the onboard
+        # model of the actuators (eq. 8.43 lag plus the rate limit) and of the effectiveness:
+        # the inner observers' known rate, so neither the actuators' lag nor a saturation is
+        # mistaken for a disturbance and wound into the estimates
+        act = self.act
+        rmax = c.actuator_rate_dps * dt_s
+        a = dt_s / (c.actuator_tau_s + dt_s)
+        for i, target in enumerate((pitch, roll, yaw)):
+            step = _clamp(a * (target - act[i]), -rmax, rmax)
+            act[i] += step
+        pa, ra, ya = act
+        b = self.model.virtual_b(s.mach, s.alpha_deg, sb, qbar)
+        self.ch_p.lam = cp + b[0][0] * ra + b[0][1] * pa + b[0][2] * ya
+        self.ch_q.lam = cq + b[1][0] * ra + b[1][1] * pa + b[1][2] * ya
+        self.ch_r.lam = cr + b[2][0] * ra + b[2][1] * pa + b[2][2] * ya
+        o = self.out
+        o.pitch_deg, o.roll_deg, o.yaw_deg, o.speedbrake_deg = pitch, roll, yaw, sb
+        return o
+
+    def telemetry(self, out: list[float]) -> None:
+        R = 180.0 / math.pi
+        n, ph, p, q, r = self.ch_nz, self.ch_phi, self.ch_p, self.ch_q, self.ch_r
+        out[0] = n.sigma
+        out[1] = ph.sigma * R
+        out[2] = n.obs.s
+        out[3] = ph.obs.s * R
+        out[4] = n.d_f
+        out[5] = ph.d_f * R
+        out[6] = self.p_c * R
+        out[7] = self.q_c * R
+        out[8] = self.r_tot * R
+        out[9] = p.sigma * R
+        out[10] = q.sigma * R
+        out[11] = r.sigma * R
+        out[12] = p.obs.s * R
+        out[13] = q.obs.s * R
+        out[14] = r.obs.s * R
+        out[15] = p.d_f
+        out[16] = q.d_f
+        out[17] = r.d_f
+        out[18] = self.L_c
+        out[19] = self.M_c
+        out[20] = self.N_c
+        out[21] = self.b_q
+        out[22] = self.r_sas * R
