@@ -552,7 +552,13 @@ class LiveStreamer:
     Any error (viewer missing, no display, connection refused or severed, file unwritable)
     becomes one warning line; the streamer then disables itself (``enabled`` False, ``error``
     holds the reason) and every later call is a no-op, so the flight and its results go on.
-    ``push_wall_s`` accumulates the wall time spent in push (the streaming cost).
+
+    Cost: ``push`` copies the slice into a queue; queued rows go out as one ``send_columns``
+    per column when ``send_interval_s`` (default 0.25 s) of wall time has passed or
+    ``max_buffer_rows`` rows are queued, followed by a flush (so a dead sink is detected
+    within one send). Each send costs ~6 ms of fixed overhead (about 50 entities) plus
+    ~3 us per row; ``push_wall_s`` accumulates the wall time spent in push, ``sends`` counts
+    the batches, ``rows_pushed`` the rows sent. Measured numbers: docs/rerun.md.
     """
 
     def __init__(
@@ -571,6 +577,8 @@ class LiveStreamer:
         trail_rate_hz: float = 1.0,
         trail_every_s: float = 2.0,
         flush_timeout_s: float = 2.0,
+        send_interval_s: float = 0.25,
+        max_buffer_rows: int = 20000,
         warn: Callable[[str], None] | None = None,
         application_id: str = APPLICATION_ID,
     ):
@@ -584,13 +592,20 @@ class LiveStreamer:
         self.wind_rate_hz, self.wind_scale_ft_per_fps = wind_rate_hz, wind_scale_ft_per_fps
         self.trail_rate_hz, self.trail_every_s = trail_rate_hz, trail_every_s
         self.flush_timeout_s = flush_timeout_s
+        if not send_interval_s >= 0.0 or max_buffer_rows < 1:
+            raise ValueError(f"LiveStreamer: send_interval_s = {send_interval_s} must be >= 0 and max_buffer_rows = {max_buffer_rows} >= 1")
+        self.send_interval_s, self.max_buffer_rows = send_interval_s, max_buffer_rows
         self._warn = warn or _default_warn
         self.enabled, self.error, self.url = True, None, None
         self.rows_pushed, self.pushes, self.push_wall_s = 0, 0, 0.0
         self._t_last: float | None = None
         self._t_trail_logged = -math.inf
         self._trail: list[np.ndarray] = []
-        self._trail_t_last: float | None = None
+        self._buffer: list[dict[str, np.ndarray]] = []
+        self._buffered_rows = 0
+        self._static_sent = False
+        self._t_sent_wall = -math.inf
+        self.sends = 0
         self._last_pos: np.ndarray | None = None
         self._columns: list[str] | None = None
         self._hac_side = self.geometry.hac_side
@@ -621,8 +636,7 @@ class LiveStreamer:
             rec.connect_grpc(url)
             self.url = url
         elif self.sink == "spawn":
-            if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-                raise RuntimeError("no display (DISPLAY and WAYLAND_DISPLAY unset) to spawn a viewer; use --rerun-save FILE.rrd or --rerun-serve")
+            _check_display("use --rerun-save FILE.rrd or --rerun-serve")
             rec.spawn(connect=True, hide_welcome_screen=True)
         elif self.sink == "serve":
             port = int(self.target) if self.target not in (None, "") else None
@@ -640,49 +654,69 @@ class LiveStreamer:
 
     # -- data
     def push(self, columns_slice: Mapping[str, np.ndarray]) -> None:
-        """Send new rows (equal-length arrays; ``t_s`` required). No-op when disabled."""
+        """Queue new rows (equal-length arrays; ``t_s`` required; copied, so the loop may reuse
+        its buffers). Queued rows are sent in one batch per column when ``send_interval_s`` of
+        wall time has passed since the last send or ``max_buffer_rows`` are queued. No-op when
+        disabled."""
         if not self.enabled:
             return
         t0 = time.perf_counter()
         try:
-            cols = {k: np.asarray(v, dtype=np.float64) for k, v in columns_slice.items()}
+            cols = {k: np.array(v, dtype=np.float64, copy=True) for k, v in columns_slice.items()}
             if "t_s" not in cols:
                 raise ValueError("push: the slice has no 't_s' column")
-            t = cols["t_s"]
-            n = len(t)
+            n = len(cols["t_s"])
             if n == 0:
                 return
-            if any(len(v) != n for v in cols.values()):
-                raise ValueError("push: columns of unequal length")
-            rec = self._rec
+            if any(v.ndim != 1 or len(v) != n for v in cols.values()):
+                raise ValueError("push: columns must be 1-D arrays of the length of t_s")
             if self._columns is None:
                 self._columns = list(cols)
-                _log_run_static(rec, self.name, self._columns, self.color_index, self.vehicle_scale)
-                rec.send_blueprint(blueprint([self.name], self._columns))
-            if self._hac_side is None and self.phase_names:
-                side = infer_hac_side(cols, self.phase_names)
-                if side is not None:
-                    self._hac_side = side
-                    _log_hac(rec, self.name, self.geometry, side, self.color_index)
-            _send_rows(rec, self.name, cols, self.runway, decimation_mask(t, self.wind_rate_hz, self._t_last),
-                       self.wind_scale_ft_per_fps)
-            if all(k in cols for k in ("x_rwy_ft", "y_rwy_ft", "h_rwy_ft")):
-                m = decimation_mask(t, self.trail_rate_hz, self._trail_t_last)
-                if m.any():
-                    self._trail.append(to_world(cols["x_rwy_ft"][m], cols["y_rwy_ft"][m], cols["h_rwy_ft"][m]))
-                self._last_pos = to_world(cols["x_rwy_ft"][-1:], cols["y_rwy_ft"][-1:], cols["h_rwy_ft"][-1:])
-                if t[-1] - self._t_trail_logged >= self.trail_every_s:
-                    self._log_trail(static=False, t_s=float(t[-1]))
-                    self._t_trail_logged = float(t[-1])
-                self._trail_t_last = float(t[-1])
-            self._t_last = float(t[-1])
-            self.rows_pushed += n
+            elif set(cols) != set(self._columns):
+                diff = sorted(set(cols) ^ set(self._columns))
+                raise ValueError(f"push: the column set changed between pushes ({', '.join(diff[:5])})")
+            self._buffer.append(cols)
+            self._buffered_rows += n
             self.pushes += 1
-            rec.flush(timeout_sec=self.flush_timeout_s)
+            if self._buffered_rows >= self.max_buffer_rows or t0 - self._t_sent_wall >= self.send_interval_s:
+                self._send_buffer()
         except Exception as exc:  # noqa: BLE001
             self._disable(exc)
         finally:
             self.push_wall_s += time.perf_counter() - t0
+
+    def _send_buffer(self) -> None:
+        if not self._buffer:
+            return
+        cols = {k: np.concatenate([b[k] for b in self._buffer]) for k in self._columns}
+        self._buffer.clear()
+        self._buffered_rows = 0
+        t = cols["t_s"]
+        rec = self._rec
+        if not self._static_sent:
+            _log_run_static(rec, self.name, self._columns, self.color_index, self.vehicle_scale)
+            rec.send_blueprint(blueprint([self.name], self._columns))
+            self._static_sent = True
+        if self._hac_side is None and self.phase_names:
+            side = infer_hac_side(cols, self.phase_names)
+            if side is not None:
+                self._hac_side = side
+                _log_hac(rec, self.name, self.geometry, side, self.color_index)
+        _send_rows(rec, self.name, cols, self.runway, decimation_mask(t, self.wind_rate_hz, self._t_last),
+                   self.wind_scale_ft_per_fps)
+        if all(k in cols for k in ("x_rwy_ft", "y_rwy_ft", "h_rwy_ft")):
+            m = decimation_mask(t, self.trail_rate_hz, self._t_last)
+            if m.any():
+                self._trail.append(to_world(cols["x_rwy_ft"][m], cols["y_rwy_ft"][m], cols["h_rwy_ft"][m]))
+            self._last_pos = to_world(cols["x_rwy_ft"][-1:], cols["y_rwy_ft"][-1:], cols["h_rwy_ft"][-1:])
+            if t[-1] - self._t_trail_logged >= self.trail_every_s:
+                self._log_trail(static=False, t_s=float(t[-1]))
+                self._t_trail_logged = float(t[-1])
+        self._t_last = float(t[-1])
+        self.rows_pushed += len(t)
+        self.sends += 1
+        rec.flush(timeout_sec=self.flush_timeout_s)
+        self._t_sent_wall = time.perf_counter()
 
     def _log_trail(self, static: bool, t_s: float | None = None) -> None:
         import rerun as rr
@@ -717,6 +751,7 @@ class LiveStreamer:
         if not self.enabled:
             return
         try:
+            self._send_buffer()
             if result is not None:
                 t_end = float(result.columns["t_s"][-1]) if len(result) else (self._t_last or 0.0)
                 self.events(_events_with_status(result.summary, t_end), result.summary)
@@ -737,6 +772,12 @@ class LiveStreamer:
 
 def _event_key(e: Mapping) -> tuple:
     return (round(float(e.get("t_s", 0.0)), 6), str(e.get("kind", "")), str(e.get("text", "")))
+
+
+def _check_display(hint: str) -> None:
+    """A native viewer needs a display; without one the SDK would wait ~10 s for it to fail."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RuntimeError(f"no display (DISPLAY and WAYLAND_DISPLAY unset) to spawn a Rerun viewer; {hint}")
 
 
 def _probe_grpc(url: str, timeout_s: float = 1.0) -> None:
@@ -775,6 +816,8 @@ def replay(
     import rerun as rr
 
     dirs = [Path(d) for d in run_dirs]
+    if spawn:
+        _check_display("use --save FILE.rrd and open it elsewhere with: rerun FILE.rrd")
     if not dirs:
         raise ValueError("replay: run_dirs is empty; give at least one run directory")
     if names is not None and len(names) != len(dirs):

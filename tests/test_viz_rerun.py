@@ -244,10 +244,12 @@ def test_spawn_without_display_warns(monkeypatch):
     assert not s.enabled and "no display" in warnings[0]
 
 
-def test_live_stream_to_file_matches_run(tmp_path, run_smc):
+@pytest.mark.parametrize("send_interval_s", [0.0, 60.0])  # a send per push / everything batched until close
+def test_live_stream_to_file_matches_run(tmp_path, run_smc, send_interval_s):
     path = tmp_path / "live.rrd"
     warnings: list[str] = []
-    s = vz.LiveStreamer("save", path, name="live", phase_names=run_smc.phase_names, warn=warnings.append)
+    s = vz.LiveStreamer("save", path, name="live", phase_names=run_smc.phase_names, warn=warnings.append,
+                        send_interval_s=send_interval_s)
     n, step = len(run_smc), 50
     for k in range(0, n, step):
         s.push({c: v[k:k + step] for c, v in run_smc.columns.items()})
@@ -262,6 +264,7 @@ def test_live_stream_to_file_matches_run(tmp_path, run_smc):
     assert len(data["/runs/live/wind"]["t_s"]) == math.floor(run_smc["t_s"][-1] * 5.0) + 1
     assert len(data["/runs/live/events"]["t_s"]) == len(run_smc.summary["events"])
     assert "static:/runs/live/trail" in data
+    assert s.sends == (len(range(0, n, step)) if send_interval_s == 0.0 else 2)  # first push sends at once
 
 
 def test_attitude_quaternion_nose_direction():
@@ -324,3 +327,69 @@ def test_cli_hooks_choose_the_sink(tmp_path):
     vz.add_replay_args(q)
     a = q.parse_args(["r1", "r2", "--save", "o.rrd"])
     assert a.run_dirs == ["r1", "r2"] and a.save == "o.rrd"
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def test_stream_over_grpc_then_server_dies_warns_once(run_smc):
+    """A live gRPC stream to a server process; when the server goes away mid-flight the streamer
+    warns once and disables itself, and later pushes are ignored (the flight goes on)."""
+    port = _free_port()
+    code = (
+        "import sys, time, rerun as rr\n"
+        f"r = rr.RecordingStream('srv'); print(r.serve_grpc(grpc_port={port}), flush=True)\n"
+        "sys.stdin.read()\n"
+    )
+    srv = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                           stderr=subprocess.DEVNULL, text=True)
+    try:
+        url = srv.stdout.readline().strip()
+        assert url.endswith(f":{port}/proxy"), url
+        warnings: list[str] = []
+        s = vz.LiveStreamer("connect", url, name="smc", warn=warnings.append, send_interval_s=0.0)
+        for k in range(0, 1000, 100):
+            s.push({c: v[k:k + 100] for c, v in run_smc.columns.items()})
+        assert s.enabled and s.rows_pushed == 1000 and not warnings
+        srv.stdin.close()  # the server exits
+        srv.wait(timeout=30)
+        for k in range(1000, 3000, 100):
+            s.push({c: v[k:k + 100] for c, v in run_smc.columns.items()})
+        assert not s.enabled and len(warnings) == 1 and "rerun streaming (connect) disabled" in warnings[0]
+        assert s.rows_pushed < 3000
+        s.close(run_smc)
+        assert len(warnings) == 1
+    finally:
+        if srv.poll() is None:
+            srv.kill()
+            srv.wait(timeout=10)
+        srv.stdout.close()
+
+
+def test_serve_sink_reports_its_url(run_smc):
+    port = _free_port()
+    lines: list[str] = []
+    s = vz.LiveStreamer("serve", port, name="smc", warn=lines.append)
+    s.push({c: v[:500] for c, v in run_smc.columns.items()})
+    assert s.enabled and s.url.endswith(f":{port}/proxy")
+    assert len(lines) == 1 and f"rerun --connect {s.url}" in lines[0]
+    s.close(run_smc)
+    assert s.enabled and s.rows_pushed == 500
+
+
+def test_replay_cli_errors_are_one_line(tmp_path, capsys, monkeypatch):
+    q = ArgumentParser()
+    vz.add_replay_args(q)
+    assert vz.cmd_replay(q.parse_args([str(tmp_path / "missing"), "--save", str(tmp_path / "o.rrd")])) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a run directory" in err
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if sys.platform.startswith("linux"):
+        assert vz.cmd_replay(q.parse_args([str(tmp_path)])) == 2  # no --save: would spawn a viewer
+        assert "no display" in capsys.readouterr().err
