@@ -237,6 +237,7 @@ def test_compare_matrix_saves_runs_and_reports(tmp_path, monkeypatch):
         return make_run(scenario.name, autopilot.name, gust=scenario.name == "seed-gust")
 
     monkeypatch.setattr(loop, "fly", fake_fly)
+    monkeypatch.setattr(R, "draw_case", lambda case: [])  # figures are tested above; keep this fast
     monkeypatch.setattr(cli, "make_autopilot", lambda n: Stub(n) if n in ("smc", "pid") else (_ for _ in ()).throw(ValueError(n)))
     mres, paths = compare.compare(None, None, tmp_path / "cmp", overrides=["sim.t_max_s=300"], show_progress=False)
     assert sorted(flown) == sorted((s, c, 300.0) for s in ("nominal", "seed-gust") for c in ("smc", "pid"))
@@ -244,7 +245,11 @@ def test_compare_matrix_saves_runs_and_reports(tmp_path, monkeypatch):
         for c in ("smc", "pid"):
             assert (tmp_path / "cmp" / "runs" / f"{s}-{c}" / "summary.json").is_file()
     html = paths.html.read_text()
-    assert "id='fig-seed-gust-gust'" in html and "id='fig-nominal-gust'" not in html
+    assert "id='case-nominal'" in html and "id='case-seed-gust'" in html
+    cases = {c["scenario"]: c for c in json.loads(paths.json.read_text())["cases"]}
+    assert cases["seed-gust"]["metrics"]["smc"]["gust_window"]["t0_s"] == GUST_T0
+    assert cases["nominal"]["metrics"]["smc"]["gust_window"] is None
+    assert cases["nominal"]["runs"]["pid"]["run_dir"] == str(tmp_path / "cmp" / "runs" / "nominal-pid")
     with pytest.raises(ValueError):
         compare.run_matrix(["nominal"], ["smc"], tmp_path / "x", jobs=0)
 
