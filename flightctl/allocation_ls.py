@@ -22,7 +22,7 @@ and the seven deflections x solve the bounded least-squares problem
        largest row norm of that matrix) so that one unit ~ one degree of the most effective surface
        combination; the problem is then independent of qbar;
   W_M = 1000   moments first;
-  W_SB = 1     secondary: the lower body flaps' mean opening at the speedbrake command (drag intent);
+  W_SB = 10    secondary: the lower body flaps' mean opening at the speedbrake command (drag intent);
   W_REG = 0.01 tertiary: the smallest departure from x0 (makes the solution unique); its bias on the
                moments when unconstrained is of order (W_REG/W_M)^2 = 1e-10 of the deflections;
   lo, hi       NASA's position limits (flightctl.allocation.LIMITS_DEG); R = 30 deg/s times dt from the
@@ -49,10 +49,10 @@ from .allocation import LIMITS_DEG, VIRTUAL_LIMIT_DEG, AllocationResult, speedbr
 from .effectiveness import EffectivenessModel
 
 W_M = 1000.0
-W_SB = 1.0
+W_SB = 10.0
 W_REG = 0.01
 RATE_LIMIT_DPS = 30.0
-KKT_TOL = 1e-7
+KKT_TOL = 1e-2 * W_REG ** 2  # a multiplier worth 0.01 deg of the tertiary term
 LL, LR = 4, 5  # lower body flaps in SURFACE_ORDER
 
 
@@ -163,7 +163,7 @@ class ConstrainedAllocator:
         x = x0 + u
         # Saturation: on a bound whose KKT multiplier is positive.
         grad = a.T @ (a @ u - b)
-        gtol = KKT_TOL * max(1.0, float(np.linalg.norm(a.T @ b)))
+        gtol = KKT_TOL
         span = 1e-9
         at_lo = u <= lo_u + span
         at_hi = u >= hi_u - span
