@@ -75,7 +75,14 @@ class NasaMixer:
 
     name = "nasa-mixer"
 
-    def __init__(self):
+    def __init__(self, body_flap_pitch_gain: float = 1.0):
+        """``body_flap_pitch_gain`` scales the elevator excess beyond 15 deg sent to the body
+        flaps: 1 is NASA's (transcribed, subsonic) mixer; 3 lets the last 15 deg of virtual
+        elevator use the body flaps' full 45 deg of further travel, which supersonic pitch trim
+        needs (see docs/allocation.md)."""
+        if not 1.0 <= body_flap_pitch_gain <= 4.0:
+            raise ValueError(f"body_flap_pitch_gain = {body_flap_pitch_gain} is out of range [1, 4]")
+        self.body_flap_pitch_gain = body_flap_pitch_gain
         self.result = AllocationResult([0.0] * 7, [False] * 7)
 
     def reset(self) -> None:
@@ -93,7 +100,7 @@ class NasaMixer:
         # Elevator on the wing flaps; beyond +/-15 deg the body flaps add the excess.
         span = ELEVATOR_WING_FLAP_SPAN_DEG
         wing = de
-        excess = de - _clamp(de, -span, span)
+        excess = (de - _clamp(de, -span, span)) * self.body_flap_pitch_gain
         if excess < 0.0:  # nose up (trailing edge up): upper flaps deflect further up
             upper += excess
         elif excess > 0.0:  # nose down: lower flaps deflect further down

@@ -32,6 +32,7 @@ from .sim import InitialCondition, Simulation
 from .state import GuidanceCommand, VehicleState
 
 RAD2DEG = 180.0 / math.pi
+BODY_FLAP_PITCH_GAIN = 1.0  # NASA TM-107580 as transcribed (see flightctl.allocation.NasaMixer)
 
 STATE_COLUMNS = (
     "t_s", "phase", "x_rwy_ft", "y_rwy_ft", "h_rwy_ft", "vx_rwy_fps", "vy_rwy_fps", "hdot_fps",
@@ -70,7 +71,7 @@ def initial_condition(sim: Simulation, scenario) -> InitialCondition:
     from scipy.optimize import least_squares
 
     ini = scenario.initial
-    mixer = NasaMixer()
+    mixer = NasaMixer(BODY_FLAP_PITCH_GAIN)
 
     def make(alpha: float, de: float) -> InitialCondition:
         return InitialCondition(
