@@ -557,7 +557,7 @@ class LiveStreamer:
     per column when ``send_interval_s`` (default 0.25 s) of wall time has passed or
     ``max_buffer_rows`` rows are queued, followed by a flush (so a dead sink is detected
     within one send). Each send costs ~6 ms of fixed overhead (about 50 entities) plus
-    ~3 us per row; ``push_wall_s`` accumulates the wall time spent in push, ``sends`` counts
+    3-7 us per row; ``push_wall_s`` accumulates the wall time spent in push, ``sends`` counts
     the batches, ``rows_pushed`` the rows sent. Measured numbers: docs/rerun.md.
     """
 
@@ -858,8 +858,8 @@ def add_rerun_args(parser) -> None:
     grp.add_argument("--rerun-connect", metavar="URL", nargs="?", const=DEFAULT_CONNECT_URL, default=None,
                      help=f"stream to a running viewer (default {DEFAULT_CONNECT_URL})")
     grp.add_argument("--rerun-save", metavar="FILE.rrd", default=None, help="write the stream to an .rrd file")
-    grp.add_argument("--rerun-serve", metavar="PORT", nargs="?", const="", default=None,
-                     help="serve the stream over gRPC from this process (optional port)")
+    grp.add_argument("--rerun-serve", metavar="PORT", nargs="?", type=int, const=9876, default=None,
+                     help="serve the stream over gRPC from this process (default port 9876); view with rerun --connect")
     parser.add_argument("--rerun-every", metavar="N", type=int, default=50,
                         help="push to Rerun every N physics steps (default 50)")
 
@@ -878,7 +878,7 @@ def open_stream(args, *, name: str | None = None, phase_names: Sequence[str] = (
     elif getattr(args, "rerun_save", None):
         sink, target = "save", args.rerun_save
     elif getattr(args, "rerun_serve", None) is not None:
-        sink, target = "serve", args.rerun_serve or None
+        sink, target = "serve", args.rerun_serve
     else:
         return None
     if name is None:

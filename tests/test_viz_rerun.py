@@ -10,7 +10,6 @@ frame documented in the module (x fwd, y left, z up).
 from __future__ import annotations
 
 import math
-import shutil
 import subprocess
 import sys
 from argparse import ArgumentParser
@@ -321,6 +320,9 @@ def test_cli_hooks_choose_the_sink(tmp_path):
     assert s.sink == "save" and s.enabled and not warnings
     s.close()
     assert p.parse_args(["--rerun-connect"]).rerun_connect == vz.DEFAULT_CONNECT_URL
+    assert p.parse_args(["--rerun-serve"]).rerun_serve == 9876 and p.parse_args(["--rerun-serve", "9100"]).rerun_serve == 9100
+    with pytest.raises(SystemExit):
+        p.parse_args(["--rerun-serve", "abc"])
     with pytest.raises(SystemExit):
         p.parse_args(["--rerun", "--rerun-save", "x.rrd"])
     q = ArgumentParser()
