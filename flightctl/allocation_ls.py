@@ -28,8 +28,10 @@ and the seven deflections x solve the bounded least-squares problem
   lo, hi       NASA's position limits (flightctl.allocation.LIMITS_DEG); R = 30 deg/s times dt from the
                previous command (no rate bound before the first command after reset() - unless reset(commands_deg)
                gave one - or without set_dt).
-Solved with scipy.optimize.lsq_linear (method "bvls", an exact active-set method); a surface whose
-bounds coincide is held and moved to the right-hand side.
+Solved by a small primal active-set method on the 7x7 normal equations (``box_qp``, plain Python
+floats, Cholesky per iteration, no numpy per step); tests/test_allocation_ls.py checks it against
+scipy.optimize.lsq_linear (method "bvls") on the stacked least-squares form. A surface whose bounds
+coincide (rate limit 0) is held there.
 
 A surface is reported saturated when its solution sits on a bound (position or rate) that binds, i.e.
 the objective's gradient points out of the box there (KKT multiplier above tolerance). When the demand
@@ -41,9 +43,6 @@ say by how much.
 from __future__ import annotations
 
 import math
-
-import numpy as np
-from scipy.optimize import lsq_linear
 
 from .allocation import LIMITS_DEG, VIRTUAL_LIMIT_DEG, AllocationResult, speedbrake_flaps
 from .effectiveness import EffectivenessModel
@@ -75,8 +74,6 @@ class ConstrainedAllocator:
             self.model.s_ft2 * self.model.cbar_ft / self.model.iyy,
             self.model.s_ft2 * self.model.b_ft / self.model.izz,
         )
-        self._lo = np.array([lo for lo, _ in LIMITS_DEG])
-        self._hi = np.array([hi for _, hi in LIMITS_DEG])
         self.dt_s: float | None = None
         self.mach: float | None = None
         self.alpha_deg = 0.0
@@ -119,7 +116,10 @@ class ConstrainedAllocator:
         self.dt_s = None if dt_s is None else float(dt_s)
 
     # ------------------------------------------------------------- allocation
-    def allocate(self, pitch_deg: float, roll_deg: float, yaw_deg: float, speedbrake_deg: float) -> AllocationResult:
+    def problem(self, pitch_deg: float, roll_deg: float, yaw_deg: float, speedbrake_deg: float):
+        """The quadratic program of one allocation, in u = x - x0 (plain lists):
+        (H, g, lo_u, hi_u, x0, demand, bs) with objective u'Hu - 2 g'u (+ const) = the documented
+        least-squares cost. Exposed for tests and analysis."""
         if self.mach is None:
             raise ValueError("ConstrainedAllocator.allocate: call set_condition(mach, alpha_deg, qbar_psf) first")
         lim = VIRTUAL_LIMIT_DEG
@@ -127,58 +127,152 @@ class ConstrainedAllocator:
         sb = _clamp(speedbrake_deg, 0.0, 60.0)
         m = self.model
         bv = m.virtual_coeffs(self.mach, self.alpha_deg, sb)
-        bs = np.array(m.surface_coeffs(self.mach, self.alpha_deg, sb))
-        demand = np.array([sum(bv[i][j] * v[j] for j in range(3)) for i in range(3)])
+        bs = m.surface_coeffs(self.mach, self.alpha_deg, sb)
+        demand = tuple(bv[i][0] * v[0] + bv[i][1] * v[1] + bv[i][2] * v[2] for i in range(3))
         upper, lower = speedbrake_flaps(sb)
-        x0 = np.array([0.0, 0.0, upper, upper, lower, lower, 0.0])
-
-        t = np.array(self._k)
-        am = bs * t[:, None]
-        scale = float(np.max(np.linalg.norm(am, axis=1)))
+        x0 = (0.0, 0.0, upper, upper, lower, lower, 0.0)
+        # Row weights: angular acceleration per unit qbar, over the largest row norm, times W_M.
+        k = self._k
+        scale = max(k[i] * math.sqrt(sum(c * c for c in bs[i])) for i in range(3))
         if not scale > 0.0:
             scale = 1.0
-        tm = t / scale
-        # Stacked least squares in u = x - x0.
-        a = np.zeros((3 + 1 + 7, 7))
-        b = np.zeros(3 + 1 + 7)
-        a[:3] = W_M * bs * tm[:, None]
-        b[:3] = W_M * tm * demand
-        a[3, LL] = a[3, LR] = 0.5 * W_SB
-        b[3] = W_SB * (lower - 0.5 * (x0[LL] + x0[LR]))
-        a[4:] = W_REG * np.eye(7)
-        lo, hi = self._lo.copy(), self._hi.copy()
-        if self._prev is not None and self.dt_s is not None:
-            step = self.rate_limit_dps * self.dt_s
-            prev = np.array(self._prev)
-            lo = np.maximum(lo, prev - step)
-            hi = np.minimum(hi, prev + step)
-        lo_u, hi_u = lo - x0, hi - x0
-        fixed = hi_u - lo_u <= 1e-12
-        u = np.where(fixed, lo_u, 0.0)
-        free = ~fixed
-        if free.any():
-            rhs = b - a[:, fixed] @ u[fixed]
-            sol = lsq_linear(a[:, free], rhs, bounds=(lo_u[free], hi_u[free]), method="bvls", tol=1e-12)
-            u[free] = np.clip(sol.x, lo_u[free], hi_u[free])
-        x = x0 + u
-        # Saturation: on a bound whose KKT multiplier is positive.
-        grad = a.T @ (a @ u - b)
-        gtol = KKT_TOL
-        span = 1e-9
-        at_lo = u <= lo_u + span
-        at_hi = u >= hi_u - span
-        sat = (at_lo & (grad > gtol)) | (at_hi & (grad < -gtol))
-        achieved = bs @ u
-        res = demand - achieved
-        q = self.qbar_psf
+        w = tuple((W_M * k[i] / scale) ** 2 for i in range(3))
+        # H = sum_i w_i Bs_i' Bs_i + W_SB^2/4 e e' (e on the lower flaps) + W_REG^2 I;  g = sum_i w_i d_i Bs_i
+        # (the speedbrake row's target is 0 in u because x0 already opens the lower flaps by SB).
+        b0, b1, b2 = bs
+        w0, w1, w2 = w
+        h = [[w0 * b0[r] * b0[c] + w1 * b1[r] * b1[c] + w2 * b2[r] * b2[c] for c in range(7)] for r in range(7)]
+        q = 0.25 * W_SB * W_SB
+        h[LL][LL] += q
+        h[LR][LR] += q
+        h[LL][LR] += q
+        h[LR][LL] += q
+        for r in range(7):
+            h[r][r] += W_REG * W_REG
+        g = [w0 * demand[0] * b0[c] + w1 * demand[1] * b1[c] + w2 * demand[2] * b2[c] for c in range(7)]
+        lo_u, hi_u = [0.0] * 7, [0.0] * 7
+        prev = self._prev if self.dt_s is not None else None
+        step = self.rate_limit_dps * self.dt_s if prev is not None else 0.0
+        for i, (lo, hi) in enumerate(LIMITS_DEG):
+            if prev is not None:
+                lo = max(lo, prev[i] - step)
+                hi = min(hi, prev[i] + step)
+            lo_u[i] = lo - x0[i]
+            hi_u[i] = hi - x0[i]
+        return h, g, lo_u, hi_u, x0, demand, bs
+
+    def allocate(self, pitch_deg: float, roll_deg: float, yaw_deg: float, speedbrake_deg: float) -> AllocationResult:
+        h, g, lo_u, hi_u, x0, demand, bs = self.problem(pitch_deg, roll_deg, yaw_deg, speedbrake_deg)
+        u, binding = box_qp(h, g, lo_u, hi_u)
         cmds = self.result.commands_deg
         flags = self.result.saturated
         for i in range(7):
-            cmds[i] = float(x[i])
-            flags[i] = bool(sat[i])
+            cmds[i] = x0[i] + u[i]
+            flags[i] = binding[i]
         self._prev = list(cmds)
-        self.demand_coeffs = tuple(float(z) for z in demand)
-        self.achieved_coeffs = tuple(float(z) for z in achieved)
-        self.residual_coeffs = tuple(float(z) for z in res)
-        self.residual_rps2 = tuple(float(q * k * z) for k, z in zip(self._k, res))
+        achieved = tuple(sum(bs[r][c] * u[c] for c in range(7)) for r in range(3))
+        res = tuple(demand[r] - achieved[r] for r in range(3))
+        qb = self.qbar_psf
+        self.demand_coeffs = demand
+        self.achieved_coeffs = achieved
+        self.residual_coeffs = res
+        self.residual_rps2 = tuple(qb * k * z for k, z in zip(self._k, res))
         return self.result
+
+
+def _chol_solve(a: list[list[float]], r: list[float]) -> list[float]:
+    """Solve a x = r for a small symmetric positive-definite a (lists), Cholesky."""
+    n = len(r)
+    lmat = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        li = lmat[i]
+        for j in range(i + 1):
+            lj = lmat[j]
+            s = a[i][j]
+            for k in range(j):
+                s -= li[k] * lj[k]
+            if i == j:
+                if not s > 0.0:
+                    raise ValueError("box_qp: Hessian is not positive definite")
+                li[i] = math.sqrt(s)
+            else:
+                li[j] = s / lj[j]
+    y = [0.0] * n
+    for i in range(n):
+        s = r[i]
+        for k in range(i):
+            s -= lmat[i][k] * y[k]
+        y[i] = s / lmat[i][i]
+    x = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, n):
+            s -= lmat[k][i] * x[k]
+        x[i] = s / lmat[i][i]
+    return x
+
+
+def box_qp(h, g, lo, hi, max_iter: int = 100) -> tuple[list[float], list[bool]]:
+    """min u'Hu - 2 g'u subject to lo <= u <= hi, H symmetric positive definite (small, lists).
+
+    Primal active-set method started at the clamp of u = 0: solve for the free variables with the
+    others held on their bounds; if the step leaves the box, move to the first bound hit and hold
+    that variable there; otherwise release the held variable whose multiplier has the wrong sign
+    (the largest violation first); stop when none does. Variables with lo == hi stay held.
+    Returns (u, binding): binding[i] when u_i is on a bound with a multiplier above KKT_TOL (the
+    objective would decrease by leaving the box there).
+    """
+    n = len(g)
+    u = [0.0] * n
+    state = [0] * n  # -1 held at lo, +1 held at hi, 0 free
+    fixed = [False] * n
+    for i in range(n):
+        if hi[i] - lo[i] <= 1e-12:
+            u[i], state[i], fixed[i] = lo[i], -1, True
+        elif lo[i] >= 0.0:
+            u[i], state[i] = lo[i], -1
+        elif hi[i] <= 0.0:
+            u[i], state[i] = hi[i], 1
+    for _ in range(max_iter):
+        free = [i for i in range(n) if state[i] == 0]
+        if free:
+            held = [j for j in range(n) if state[j] != 0]
+            rhs = [g[i] - sum(h[i][j] * u[j] for j in held) for i in free]
+            p = _chol_solve([[h[i][j] for j in free] for i in free], rhs)
+            alpha, block, side = 1.0, -1, 0
+            for k, i in enumerate(free):
+                d = p[k] - u[i]
+                if p[k] < lo[i] and d < 0.0:
+                    a = (lo[i] - u[i]) / d
+                    if a < alpha:
+                        alpha, block, side = a, i, -1
+                elif p[k] > hi[i] and d > 0.0:
+                    a = (hi[i] - u[i]) / d
+                    if a < alpha:
+                        alpha, block, side = a, i, 1
+            if block >= 0:
+                for k, i in enumerate(free):
+                    u[i] += alpha * (p[k] - u[i])
+                u[block] = lo[block] if side < 0 else hi[block]
+                state[block] = side
+                continue
+            for k, i in enumerate(free):
+                u[i] = p[k]
+        # Multipliers of the held variables: gradient of u'Hu - 2g'u is 2(Hu - g).
+        worst, release = KKT_TOL, -1
+        for i in range(n):
+            if state[i] == 0 or fixed[i]:
+                continue
+            grad = sum(h[i][j] * u[j] for j in range(n)) - g[i]
+            viol = -grad if state[i] < 0 else grad  # held at lo needs grad >= 0, at hi grad <= 0
+            if viol > worst:
+                worst, release = viol, i
+        if release < 0:
+            break
+        state[release] = 0
+    binding = [False] * n
+    for i in range(n):
+        if state[i] != 0:
+            grad = sum(h[i][j] * u[j] for j in range(n)) - g[i]
+            binding[i] = (grad > KKT_TOL) if state[i] < 0 else (grad < -KKT_TOL)
+    return u, binding

@@ -182,3 +182,50 @@ def test_infeasible_residual_is_reported_in_angular_acceleration(em):
         assert res_a == pytest.approx(200.0 * kk * res_c, rel=1e-12)
     assert max(abs(x) for x in ca.residual_rps2) > 1e-3
     assert math.isfinite(sum(ca.residual_rps2))
+
+
+def test_active_set_solver_matches_scipy_bvls(em):
+    """Reference: scipy.optimize.lsq_linear (bounded-variable least squares) on the documented
+    stacked least-squares problem, built here from the weights, limits and rate bounds."""
+    from scipy.optimize import lsq_linear
+
+    ca = ConstrainedAllocator(em)
+    rng = random.Random(5)
+    lim_lo = np.array([lo for lo, _ in LIMITS_DEG])
+    lim_hi = np.array([hi for _, hi in LIMITS_DEG])
+    for trial in range(150):
+        cond = (rng.uniform(0.3, 3.2), rng.uniform(-2.0, 30.0), rng.uniform(50.0, 500.0))
+        ca.set_condition(*cond)
+        prev = None
+        if trial % 2:
+            ca.set_dt(0.02)
+            prev = np.array([rng.uniform(lo, hi) for lo, hi in LIMITS_DEG])
+            ca.reset(list(prev))
+        else:
+            ca.set_dt(None)
+            ca.reset()
+        pitch, roll, yaw, sb = (rng.uniform(-35, 35), rng.uniform(-35, 35), rng.uniform(-35, 35), rng.uniform(0, 60))
+        r = ca.allocate(pitch, roll, yaw, sb)
+        clamp = lambda z: min(max(z, -30.0), 30.0)  # noqa: E731
+        demand = np.array(em.virtual_coeffs(cond[0], cond[1], sb)) @ np.array([clamp(roll), clamp(pitch), clamp(yaw)])
+        bs = np.array(em.surface_coeffs(cond[0], cond[1], sb))
+        x0 = np.array(em.base_deflection_deg(sb))
+        t = np.array([em.s_ft2 * em.b_ft / em.ixx, em.s_ft2 * em.cbar_ft / em.iyy, em.s_ft2 * em.b_ft / em.izz])
+        t = t / np.max(np.linalg.norm(bs * t[:, None], axis=1))
+        a = np.vstack([W_M * bs * t[:, None], np.eye(7)[[4]] * 0.5 * W_SB + np.eye(7)[[5]] * 0.5 * W_SB,
+                       W_REG * np.eye(7)])
+        b = np.concatenate([W_M * t * demand, [0.0], np.zeros(7)])
+        lo, hi = lim_lo.copy(), lim_hi.copy()
+        if prev is not None:
+            lo, hi = np.maximum(lo, prev - 0.6), np.minimum(hi, prev + 0.6)
+        lo, hi = lo - x0, hi - x0
+        held = hi - lo <= 1e-12
+        u_ref = np.where(held, lo, 0.0)
+        if (~held).any():
+            sol = lsq_linear(a[:, ~held], b - a[:, held] @ u_ref[held], bounds=(lo[~held], hi[~held]),
+                             method="bvls", tol=1e-14)
+            u_ref[~held] = sol.x
+        u = np.array(r.commands_deg) - x0
+        assert np.max(np.abs(u - u_ref)) < 1e-4, trial
+        assert np.max(np.abs(bs @ (u - u_ref))) < 1e-9, trial
+        assert np.all(u >= lo - 1e-12) and np.all(u <= hi + 1e-12)
