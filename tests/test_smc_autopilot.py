@@ -1,0 +1,113 @@
+"""The SMC/SMDO autopilot (seed chapter sec. 8.3, eqs. 8.44-8.62) on the HL-20."""
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from flightctl.allocation import NasaMixer
+from flightctl.autopilot.smc import SmcAutopilot, SmcConfig, SmcConfigError
+from flightctl.effectiveness import EffectivenessModel
+from flightctl.sim import InitialCondition, Simulation
+from flightctl.state import GuidanceCommand, VehicleState
+from flightctl.trim import trim_glide
+
+G0 = 32.174049
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return Simulation()
+
+
+def _ic(alpha, mach, beta=0.0, p=0.0, q=0.0):
+    return InitialCondition(-3e4, 0, 20000, 0, -10, mach=mach, alpha_deg=alpha, beta_deg=beta, p_rps=p, q_rps=q)
+
+
+def _alphadot_nz(sim, **kw):
+    sim.initialize(_ic(**kw))
+    return sim["aero/alphadot-rad_sec"], -sim.get("fbz") / (sim.get("mass") * G0)
+
+
+@pytest.mark.parametrize("mach,alpha,beta", [(0.7, 8.0, 0.0), (0.7, 8.0, 4.0), (0.9, 12.0, 0.0), (1.2, 6.0, 3.0)])
+def test_outer_loop_nz_row_against_jsbsim_finite_differences(sim, mach, alpha, beta):
+    """The Nz row of eq. 8.44 derived in docs/smc_autopilot.md, b_q = qbar S C_Nalpha / W and
+    b_p = -b_q tan(beta) cos(alpha), against central differences of the JSBSim model:
+    dNz/dt per unit q (or p) = (dNz/dalpha) (d alphadot / dq)."""
+    d = 0.02
+    dadq = (_alphadot_nz(sim, alpha=alpha, mach=mach, beta=beta, q=d)[0] - _alphadot_nz(sim, alpha=alpha, mach=mach, beta=beta, q=-d)[0]) / (2 * d)
+    dadp = (_alphadot_nz(sim, alpha=alpha, mach=mach, beta=beta, p=d)[0] - _alphadot_nz(sim, alpha=alpha, mach=mach, beta=beta, p=-d)[0]) / (2 * d)
+    dnda = (_alphadot_nz(sim, alpha=alpha + 0.5, mach=mach, beta=beta)[1] - _alphadot_nz(sim, alpha=alpha - 0.5, mach=mach, beta=beta)[1]) / math.radians(1.0)
+    st = sim.initialize(_ic(alpha, mach, beta))
+    ap = SmcAutopilot()
+    b_p, b_q, c21, c22 = ap._outer_matrix(sim.read_state(VehicleState()), 0.0)
+    assert b_q == pytest.approx(dnda * dadq, rel=0.01)
+    assert b_p == pytest.approx(dnda * dadp, rel=0.01, abs=1e-3)
+    assert (c21, c22) == (1.0, pytest.approx(math.tan(math.radians(st.theta_deg)) * math.sin(math.radians(st.phi_deg))))
+
+
+@pytest.mark.parametrize(
+    "kwargs,condition",
+    [
+        (dict(k_nz=0.0), "condition (a)"),
+        (dict(k_q=-1.0), "condition (a)"),
+        (dict(k_p=0.9, k_phi=1.0), "condition (b)"),
+        (dict(k_r=1.0, k_nz=1.0), "condition (b)"),
+        (dict(tau_q=1.5, k_nz=1.0), "condition (c)"),
+        (dict(tau_nz=2.0), "condition (c)"),
+    ],
+)
+def test_parameter_conditions_refused(kwargs, condition):
+    """Sec. 8.3.3: (a) K_i > 0; (b) K_inner > K_outer; (c) 1/tau_i > K_outer."""
+    with pytest.raises(SmcConfigError, match=re.escape(condition)):
+        SmcAutopilot(SmcConfig(**kwargs))
+
+
+def test_default_configuration_meets_the_conditions():
+    SmcConfig().check()
+
+
+def test_tracks_nz_and_roll_steps_at_a_trimmed_glide(sim):
+    """Nz +0.2 g and roll 20 deg steps from a 250 KEAS trimmed glide: tracked, continuous commands.
+    (The roll converges slowly: in the turn the seed's SAS, r = (g/U) sin(phi), leaves about 2 deg
+    of sideslip at this alpha, whose dihedral effect takes most of the body flaps' roll authority.)"""
+    tr = trim_glide(sim, h_rwy_ft=10000, keas_kt=250)
+    st = sim.read_state(VehicleState())
+    ap = SmcAutopilot()
+    ap.trim_virtual_deg = (tr.wing_flap_deg, 0.0, 0.0)
+    cmd = GuidanceCommand(nz_cmd_g=st.nz_g, phi_cmd_deg=0.0, speedbrake_cmd_deg=15.0)
+    ap.reset(st, cmd)
+    mix = NasaMixer()
+    nz0 = st.nz_g
+    log = []
+    for k in range(int(10 * 120)):
+        if k == 1 * 120:
+            cmd.nz_cmd_g = nz0 + 0.2
+        if k == 4 * 120:
+            cmd.phi_cmd_deg = 20.0
+        if k % 2 == 0:
+            v = ap.step(st, cmd, 1 / 60)
+            sim.set_surface_commands(mix.allocate(v.pitch_deg, v.roll_deg, v.yaw_deg, 15.0).commands_deg)
+        sim.step()
+        sim.read_state(st)
+        log.append((st.t_s, st.nz_g, st.phi_deg, st.beta_deg, v.pitch_deg))
+    a = np.array(log)
+    t = a[:, 0]
+    late_nz = (t > 2.5) & (t < 4.0)
+    assert np.max(np.abs(a[late_nz, 1] - (nz0 + 0.2))) < 0.05
+    late_phi = t > 9.5
+    assert np.max(np.abs(a[late_phi, 2] - 20.0)) < 1.5
+    assert np.max(np.abs(a[:, 3])) < 3.0  # turn coordination keeps sideslip within 3 deg
+    # continuous control (no relay chattering): away from the two command steps, which pass
+    # straight through the proportional terms, the virtual command moves < 1 deg per 1/60 s
+    dp = np.abs(np.diff(a[:, 4]))
+    away = (np.abs(t[1:] - 1.0) > 0.1) & (np.abs(t[1:] - 4.0) > 0.1)
+    assert np.max(dp[away]) < 1.0
+
+
+def test_telemetry_holds_the_seed_figures_signals():
+    names = SmcAutopilot.telemetry_names
+    for n in ("sigma_nz", "sigma_phi", "s_nz", "s_phi", "dhat_nz", "dhat_phi", "p_c_dps", "q_c_dps", "r_c_total_dps",
+              "sigma_p", "sigma_q", "sigma_r", "s_p", "s_q", "s_r", "dhat_p", "dhat_q", "dhat_r", "L_c_rps2", "M_c_rps2", "N_c_rps2"):
+        assert n in names
