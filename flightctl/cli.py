@@ -114,8 +114,19 @@ def cmd_fly(args) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{args.controller}"
     if out.exists() and not out.is_dir():
         return _error(f"--out {out}: exists and is not a directory")
-    result = fly(scenario, autopilot)
+    from . import viz_rerun
+    from .guidance import PHASE_NAMES
+    from .runway import get_runway
+
+    try:
+        stream = viz_rerun.open_stream(args, name=args.controller, phase_names=PHASE_NAMES,
+                                       runway=get_runway(scenario.runway.id))
+    except ValueError as exc:
+        return _error(str(exc))
+    result = fly(scenario, autopilot, streamer=stream, stream_every=getattr(args, "rerun_every", 50))
     result.save(out)
+    if stream is not None:
+        stream.close(result)
     s = result.summary
     print(f"{scenario.name} / {autopilot.name}: {s['status']}{' (' + s['reason'] + ')' if s.get('reason') else ''}, "
           f"{result['t_s'][-1]:.1f} s flown, results in {out}")
@@ -200,6 +211,15 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--out", default=None)
     f.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     f.set_defaults(func=cmd_fly)
+    from . import viz_rerun
+
+    viz_rerun.add_rerun_args(f)
+    rep = sub.add_parser("replay", help="build a Rerun recording from saved runs (several overlay)")
+    viz_rerun.add_replay_args(rep)
+    rep.set_defaults(func=viz_rerun.cmd_replay)
+    from .bench import add_bench_parser
+
+    add_bench_parser(sub)
     _add_report_parsers(sub)  # compare, report
     return ap
 

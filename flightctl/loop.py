@@ -93,7 +93,8 @@ def initial_condition(sim: Simulation, scenario) -> InitialCondition:
     return ic
 
 
-def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, streamer=None, progress=None) -> RunResult:
+def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, streamer=None, progress=None,
+        stream_every: int = 50) -> RunResult:
     """Fly ``scenario`` with ``autopilot``; returns the run result (never raises on a
     crash or divergence: the status says what happened and the data are kept)."""
     from .guidance import PHASE_NAMES, Guidance
@@ -213,8 +214,8 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
                 1.0 if alpha_active else 0.0, alpha_imposed, *cmds, *pos, *ctl_vals,
             )
             row += 1
-            if streamer is not None and row % 240 == 0:
-                streamer.push({n: buf[row - 240:row, j] for j, n in enumerate(names)})
+            if streamer is not None and row % stream_every == 0:
+                streamer.push({n: buf[row - stream_every:row, j] for j, n in enumerate(names)})
         if k >= n_max - 1:
             status = TIMEOUT
             break
@@ -272,7 +273,7 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     except Exception as exc:  # metrics must never lose a flight
         summary["metrics"] = {"error": str(exc)}
     if streamer is not None:
-        tail = row % 240
+        tail = row % stream_every
         if tail:
             streamer.push({n: buf[row - tail:row, j] for j, n in enumerate(names)})
     return result

@@ -1,0 +1,175 @@
+"""``flightctl bench``: what a closed-loop flight costs, as ratios to bare JSBSim.
+
+Measured on the same flight (default: the nominal scenario), each case in a fresh
+process so that peak memory is per flight and caches do not carry over:
+
+  floor     bare JSBSim stepping of the HL-20 along the flight: the recorded surface and
+            gear positions are replayed as commands, no guidance, control or recording;
+  pid       the PID flight through the real loop;
+  smc       the SMC/SMDO flight through the real loop;
+  smc+rrd   the SMC/SMDO flight streaming to a Rerun file sink.
+
+Each case runs ``repeat`` times; the median is quoted. Reported per case: microseconds
+per physics step, real-time factor (simulated seconds per wall second), the ratio of the
+per-step cost to the floor, and the peak resident memory of the process.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import resource
+import statistics
+import tempfile
+import time
+
+
+def _make_autopilot(name: str):
+    if name == "pid":
+        from .autopilot.pid import PidAutopilot
+
+        return PidAutopilot()
+    from .autopilot.smc import SmcAutopilot
+
+    return SmcAutopilot()
+
+
+def _scenario(name: str, seconds: float | None, overrides: list[str]):
+    from .runway import RUNWAYS
+    from .scenario import apply_overrides, load_scenario
+
+    sc = load_scenario(name, known_runways=RUNWAYS)
+    sets = list(overrides)
+    if seconds is not None:
+        sets.append(f"sim.t_max_s={seconds}")
+    return apply_overrides(sc, sets, known_runways=RUNWAYS) if sets else sc
+
+
+def _case(kind: str, scenario_name: str, seconds, overrides, controller_for_floor: str, queue) -> None:
+    """Runs in a child process; puts a dict on the queue."""
+    try:
+        from .loop import fly
+
+        sc = _scenario(scenario_name, seconds, overrides)
+        if kind == "floor":
+            import numpy as np
+
+            from .loop import initial_condition
+            from .sim import SURFACES, Simulation
+
+            ref = fly(sc, _make_autopilot(controller_for_floor))
+            pos = np.stack([ref[f"{s}_pos_deg"] for s in SURFACES], axis=1).tolist()
+            gear = (ref["gear_cmd_norm"] > 0.5).tolist()
+            sim = Simulation(runway=sc.runway.id, rate_hz=sc.sim.rate_hz)
+            ic = initial_condition(sim, sc)
+            sim.initialize(ic)
+            n = len(pos) - 1
+            t0 = time.perf_counter()
+            set_cmds, set_gear, step = sim.set_surface_commands, sim.set_gear, sim.step
+            for k in range(n):
+                set_cmds(pos[k])
+                set_gear(gear[k])
+                step()
+            wall = time.perf_counter() - t0
+            steps = n
+        else:
+            rrd = None
+            streamer = None
+            if kind == "smc+rrd":
+                from . import viz_rerun
+                from .guidance import PHASE_NAMES
+                from .runway import get_runway
+
+                rrd = os.path.join(tempfile.mkdtemp(prefix="flightctl-bench-"), "bench.rrd")
+                streamer = viz_rerun.LiveStreamer("save", rrd, name="smc", phase_names=PHASE_NAMES,
+                                                  runway=get_runway(sc.runway.id))
+            ap = _make_autopilot("pid" if kind == "pid" else "smc")
+            t0 = time.perf_counter()
+            res = fly(sc, ap, streamer=streamer)
+            if streamer is not None:
+                streamer.close(res)
+            wall = time.perf_counter() - t0
+            steps = int(res.summary["metadata"]["physics_steps"])
+        queue.put({"kind": kind, "wall_s": wall, "steps": steps, "rate_hz": sc.sim.rate_hz,
+                   "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0})
+    except Exception as exc:  # reported, never hidden
+        queue.put({"kind": kind, "error": f"{type(exc).__name__}: {exc}"})
+
+
+def run_bench(scenario: str = "nominal", seconds: float | None = None, repeat: int = 3,
+              cases=("floor", "pid", "smc", "smc+rrd"), overrides=(), floor_controller: str = "smc") -> dict:
+    if repeat < 1:
+        raise ValueError(f"--repeat = {repeat} is out of range [1, 50]")
+    ctx = mp.get_context("spawn")
+    results: dict[str, list[dict]] = {c: [] for c in cases}
+    for _ in range(repeat):
+        for kind in cases:  # interleaved so the ratios hold on a noisy machine
+            q = ctx.Queue()
+            p = ctx.Process(target=_case, args=(kind, scenario, seconds, list(overrides), floor_controller, q))
+            p.start()
+            out = q.get()
+            p.join()
+            results[kind].append(out)
+    summary = {"scenario": scenario, "repeat": repeat, "cases": {}}
+    floor_us = None
+    for kind in cases:
+        runs = results[kind]
+        errors = [r["error"] for r in runs if "error" in r]
+        if errors:
+            summary["cases"][kind] = {"error": errors[0]}
+            continue
+        us = statistics.median(r["wall_s"] / r["steps"] * 1e6 for r in runs)
+        rt = statistics.median(r["steps"] / r["rate_hz"] / r["wall_s"] for r in runs)
+        mem = max(r["peak_rss_mb"] for r in runs)
+        summary["cases"][kind] = {"us_per_step": us, "real_time_factor": rt, "peak_rss_mb": mem,
+                                  "steps": runs[0]["steps"], "wall_s_median": statistics.median(r["wall_s"] for r in runs)}
+        if kind == "floor":
+            floor_us = us
+    for kind, c in summary["cases"].items():
+        if "us_per_step" in c and floor_us:
+            c["ratio_to_floor"] = c["us_per_step"] / floor_us
+    smc, rrd = summary["cases"].get("smc", {}), summary["cases"].get("smc+rrd", {})
+    if "us_per_step" in smc and "us_per_step" in rrd:
+        summary["rerun_overhead"] = rrd["us_per_step"] / smc["us_per_step"] - 1.0
+    summary["targets"] = {"pid_ratio_max": 1.5, "smc_ratio_max": 2.0, "rerun_overhead_max": 0.10, "peak_rss_mb_max": 300.0}
+    return summary
+
+
+def format_bench(summary: dict) -> str:
+    lines = [f"flightctl bench: {summary['scenario']}, median of {summary['repeat']}",
+             f"{'case':<9} {'us/step':>9} {'RT factor':>10} {'x floor':>8} {'peak MB':>8} {'steps':>7}"]
+    for kind, c in summary["cases"].items():
+        if "error" in c:
+            lines.append(f"{kind:<9} error: {c['error']}")
+            continue
+        ratio = c.get("ratio_to_floor")
+        lines.append(f"{kind:<9} {c['us_per_step']:9.1f} {c['real_time_factor']:10.0f} "
+                     f"{(f'{ratio:.2f}' if ratio else '-'):>8} {c['peak_rss_mb']:8.0f} {c['steps']:7d}")
+    if "rerun_overhead" in summary:
+        lines.append(f"Rerun file sink adds {100 * summary['rerun_overhead']:.1f} % to the SMC/SMDO flight")
+    t = summary["targets"]
+    lines.append(f"targets: pid <= {t['pid_ratio_max']} x floor, smc <= {t['smc_ratio_max']} x floor, "
+                 f"Rerun <= {100 * t['rerun_overhead_max']:.0f} %, peak <= {t['peak_rss_mb_max']:.0f} MB")
+    return "\n".join(lines)
+
+
+def cmd_bench(args) -> int:
+    try:
+        summary = run_bench(args.scenario, args.seconds, args.repeat, tuple(args.cases.split(",")), args.set)
+    except ValueError as exc:
+        print(f"flightctl: error: {exc}", file=__import__("sys").stderr)
+        return 2
+    print(json.dumps(summary, indent=2) if args.json else format_bench(summary))
+    return 0 if all("error" not in c for c in summary["cases"].values()) else 1
+
+
+def add_bench_parser(sub) -> None:
+    b = sub.add_parser("bench", help="time the closed loop against bare JSBSim (ratios, memory)")
+    b.add_argument("--scenario", default="nominal")
+    b.add_argument("--seconds", type=float, default=None, help="fly only this long (default: the whole flight)")
+    b.add_argument("--repeat", type=int, default=3)
+    b.add_argument("--cases", default="floor,pid,smc,smc+rrd")
+    b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=cmd_bench)
