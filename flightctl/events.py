@@ -73,9 +73,10 @@ class EventMonitor:
         if self.status not in (RUNNING, LANDED):
             return self.status
         lim = self.limits
-        values = (st.x_rwy_ft, st.y_rwy_ft, st.h_rwy_ft, st.alpha_deg, st.beta_deg, st.phi_deg, st.theta_deg,
-                  st.p_rps, st.q_rps, st.r_rps, st.vtas_fps, st.nz_g)
-        if not all(math.isfinite(v) for v in values):
+        # one sum: NaN or inf in any term makes it non-finite
+        total = (st.x_rwy_ft + st.y_rwy_ft + st.h_rwy_ft + st.alpha_deg + st.beta_deg + st.phi_deg + st.theta_deg
+                 + st.p_rps + st.q_rps + st.r_rps + st.vtas_fps + st.nz_g)
+        if not math.isfinite(total):
             return self._end(DIVERGED, "non-finite state", st.t_s)
         if structure_contact:
             return self._end(CRASHED, "ground contact of the airframe (not the gear)", st.t_s)

@@ -46,16 +46,12 @@ SURFACE_COLUMNS = tuple(f"{s}_cmd_deg" for s in SURFACE_ORDER) + tuple(f"{s}_pos
 
 
 class Sensors:
-    """Truth sensors: the measured state is the true state (copied)."""
-
-    def __init__(self):
-        self.meas = VehicleState()
+    """Truth sensors: the measured state is the true state itself (no copy; guidance and
+    autopilots treat it as read-only). A noisy or faulty sensor model subclasses this and
+    returns its own VehicleState from ``measure``."""
 
     def measure(self, truth: VehicleState) -> VehicleState:
-        m, t = self.meas, truth
-        for name in VehicleState.__slots__:
-            setattr(m, name, getattr(t, name))
-        return m
+        return truth
 
 
 @dataclass
