@@ -85,8 +85,13 @@ def run_matrix(scenarios: Sequence[str], controllers: Sequence[str], out_dir: st
     if int(jobs) != jobs or jobs < 1:
         raise ValueError(f"--jobs = {jobs} is out of range: an integer >= 1")
     scs = load_matrix_scenarios(scenarios, overrides)
-    for c in controllers:
-        make_autopilot(c)  # fail before flying if a controller is not available
+    for c in controllers:  # fail before flying if a controller is not available
+        try:
+            make_autopilot(c)
+        except ValueError:
+            raise
+        except Exception as exc:
+            raise ValueError(f"--controllers {c}: the autopilot cannot be built ({type(exc).__name__}: {exc})") from None
     runs = Path(out_dir) / "runs"
     runs.mkdir(parents=True, exist_ok=True)
     pairs = [(sc, c) for sc in scs for c in controllers]

@@ -257,11 +257,11 @@ def test_compare_matrix_saves_runs_and_reports(tmp_path, monkeypatch):
 def _available_controller():
     from flightctl.cli import make_autopilot
 
-    for name in ("pid", "smc"):
+    for name in ("smc", "pid"):
         try:
             make_autopilot(name)
             return name
-        except ValueError:
+        except Exception:  # not importable yet, or its data files missing
             continue
     return None
 
