@@ -64,11 +64,14 @@ class ConstrainedAllocator:
 
     name = "constrained"
 
-    def __init__(self, model: EffectivenessModel | None = None, rate_limit_dps: float = RATE_LIMIT_DPS):
+    def __init__(self, model: EffectivenessModel | None = None, rate_limit_dps: float = RATE_LIMIT_DPS,
+                 one_sided: bool = True):
         if not rate_limit_dps > 0.0:
             raise ValueError(f"rate_limit_dps = {rate_limit_dps} is out of range (0, inf)")
         self.model = model if model is not None else EffectivenessModel()
         self.rate_limit_dps = float(rate_limit_dps)
+        self.one_sided = bool(one_sided)
+        self.sides: tuple | None = None
         self._k = (
             self.model.s_ft2 * self.model.b_ft / self.model.ixx,
             self.model.s_ft2 * self.model.cbar_ft / self.model.iyy,
@@ -116,19 +119,31 @@ class ConstrainedAllocator:
         self.dt_s = None if dt_s is None else float(dt_s)
 
     # ------------------------------------------------------------- allocation
-    def problem(self, pitch_deg: float, roll_deg: float, yaw_deg: float, speedbrake_deg: float):
-        """The quadratic program of one allocation, in u = x - x0 (plain lists):
+    def problem(self, pitch_deg: float, roll_deg: float, yaw_deg: float, speedbrake_deg: float,
+                sides=None):
+        """The quadratic program of one allocation pass, in u = x - x0 (plain lists):
         (H, g, lo_u, hi_u, x0, demand, bs) with objective u'Hu - 2 g'u (+ const) = the documented
-        least-squares cost. Exposed for tests and analysis."""
+        least-squares cost. ``sides`` None: central slopes, full bounds (pass 1); else a +1/-1 per
+        surface: that side's one-sided slope and the bounds cut at x0 on that side (pass 2).
+        Exposed for tests and analysis."""
         if self.mach is None:
             raise ValueError("ConstrainedAllocator.allocate: call set_condition(mach, alpha_deg, qbar_psf) first")
         lim = VIRTUAL_LIMIT_DEG
         v = (_clamp(roll_deg, -lim, lim), _clamp(pitch_deg, -lim, lim), _clamp(yaw_deg, -lim, lim))
         sb = _clamp(speedbrake_deg, 0.0, 60.0)
         m = self.model
-        bv = m.virtual_coeffs(self.mach, self.alpha_deg, sb)
-        bs = m.surface_coeffs(self.mach, self.alpha_deg, sb)
-        demand = tuple(bv[i][0] * v[0] + bv[i][1] * v[1] + bv[i][2] * v[2] for i in range(3))
+        if self.one_sided:
+            up, dn = m.virtual_coeffs_sided(self.mach, self.alpha_deg, sb)
+            cols = tuple(up if x >= 0.0 else dn for x in v)
+            demand = tuple(sum(cols[j][i][j] * v[j] for j in range(3)) for i in range(3))
+        else:
+            bv = m.virtual_coeffs(self.mach, self.alpha_deg, sb)
+            demand = tuple(bv[i][0] * v[0] + bv[i][1] * v[1] + bv[i][2] * v[2] for i in range(3))
+        if sides is None:
+            bs = m.surface_coeffs(self.mach, self.alpha_deg, sb)
+        else:
+            up, dn = m.surface_coeffs_sided(self.mach, self.alpha_deg, sb)
+            bs = tuple(tuple(up[r][c] if sides[c] > 0 else dn[r][c] for c in range(7)) for r in range(3))
         upper, lower = speedbrake_flaps(sb)
         x0 = (0.0, 0.0, upper, upper, lower, lower, 0.0)
         # Row weights: angular acceleration per unit qbar, over the largest row norm, times W_M.
@@ -159,11 +174,37 @@ class ConstrainedAllocator:
                 hi = min(hi, prev[i] + step)
             lo_u[i] = lo - x0[i]
             hi_u[i] = hi - x0[i]
+            if sides is not None:
+                if sides[i] > 0:
+                    lo_u[i] = max(lo_u[i], 0.0)
+                else:
+                    hi_u[i] = min(hi_u[i], 0.0)
         return h, g, lo_u, hi_u, x0, demand, bs
 
     def allocate(self, pitch_deg: float, roll_deg: float, yaw_deg: float, speedbrake_deg: float) -> AllocationResult:
         h, g, lo_u, hi_u, x0, demand, bs = self.problem(pitch_deg, roll_deg, yaw_deg, speedbrake_deg)
         u, binding = box_qp(h, g, lo_u, hi_u)
+        self.sides = None
+        if self.one_sided:
+            lo_r, hi_r = lo_u, hi_u  # the real (position and rate) bounds
+            # Pass 2: each surface on the side pass 1 chose (where it did not move, the side its box
+            # extends to), with that side's exact segment slope and its bounds cut at x0. A surface
+            # held at x0 by that cut with a binding multiplier wants the other side: flip it and
+            # solve again (at most two more passes).
+            sides = [1 if u[i] > 0.0 or (u[i] == 0.0 and hi_u[i] > 0.0) else -1 for i in range(7)]
+            for n_pass in range(3):
+                h, g, lo_u, hi_u, x0, demand, bs = self.problem(pitch_deg, roll_deg, yaw_deg, speedbrake_deg, sides)
+                u, binding = box_qp(h, g, lo_u, hi_u)
+                real = [u[i] <= lo_r[i] + 1e-9 or u[i] >= hi_r[i] - 1e-9 for i in range(7)]
+                flip = [binding[i] and not real[i] and abs(u[i]) <= 1e-9 for i in range(7)]
+                if not any(flip) or n_pass == 2:
+                    break
+                for i in range(7):
+                    if flip[i]:
+                        sides[i] = -sides[i]
+            # Report only real limits as saturation.
+            binding = [binding[i] and real[i] for i in range(7)]
+            self.sides = tuple(sides)
         cmds = self.result.commands_deg
         flags = self.result.saturated
         for i in range(7):

@@ -39,9 +39,9 @@ MU0 = 0.1
 
 # Record layout per grid point (floats):
 _CL, _CD, _CM_CG, _CM_MRP, _CNA = 0, 1, 2, 3, 4
-_SURF = 5  # 21 values: rows (Cl, Cm, Cn) x 7 surfaces (SURFACE_ORDER)
-_VIRT = 26  # 9 values: rows (Cl, Cm, Cn) x columns (roll, pitch, yaw)
-_NREC = 35
+_SURF, _SURF_UP, _SURF_DN = 5, 26, 47  # 21 values each: rows (Cl, Cm, Cn) x 7 surfaces (SURFACE_ORDER)
+_VIRT, _VIRT_UP, _VIRT_DN = 68, 77, 86  # 9 values each: rows (Cl, Cm, Cn) x columns (roll, pitch, yaw)
+_NREC = 95
 
 
 def _locate(bps: tuple, x: float) -> tuple[int, float]:
@@ -95,16 +95,17 @@ class EffectivenessModel:
         recs = []
         for i in range(npts):
             r = [d["CL"][i], d["CD"][i], d["Cm_cg"][i], d["Cm_mrp"][i], d["CN_alpha_per_rad"][i]]
-            for row in ("dCl", "dCm", "dCn"):
-                r.extend(d[f"surface_{row}_per_deg"][7 * i:7 * i + 7])
-            for row in ("dCl", "dCm", "dCn"):
-                v = d[f"virtual_{row}_per_deg"][3 * i:3 * i + 3]
-                r.extend(v[c] for c in vcol)
+            for kind in ("", "_up", "_down"):
+                for row in ("dCl", "dCm", "dCn"):
+                    r.extend(d[f"surface_{row}{kind}_per_deg"][7 * i:7 * i + 7])
+            for kind in ("", "_up", "_down"):
+                for row in ("dCl", "dCm", "dCn"):
+                    v = d[f"virtual_{row}{kind}_per_deg"][3 * i:3 * i + 3]
+                    r.extend(v[c] for c in vcol)
             if len(r) != _NREC:
                 raise ValueError(f"{p}: grid point {i} has {len(r)} values, expected {_NREC}")
             recs.append(tuple(float(x) for x in r))
         self._recs = tuple(recs)
-        self._buf = [0.0] * _NREC
 
     # ----------------------------------------------------------- interpolation
     def _interp(self, mach: float, alpha_deg: float, sb_deg: float, start: int, n: int) -> list[float]:
@@ -159,6 +160,20 @@ class EffectivenessModel:
         v = self._interp(mach, alpha_deg, speedbrake_deg, _SURF, 21)
         return (tuple(v[0:7]), tuple(v[7:14]), tuple(v[14:21]))
 
+    def surface_coeffs_sided(self, mach: float, alpha_deg: float, speedbrake_deg: float) -> tuple:
+        """(up, down): 3x7 one-sided slopes d(Cl, Cm_cg, Cn_cg)/d(surface deg) for a deflection above
+        (up) and below (down) the speedbrake's base deflection; exact over NASA's table segment."""
+        v = self._interp(mach, alpha_deg, speedbrake_deg, _SURF_UP, 42)
+        return ((tuple(v[0:7]), tuple(v[7:14]), tuple(v[14:21])),
+                (tuple(v[21:28]), tuple(v[28:35]), tuple(v[35:42])))
+
+    def virtual_coeffs_sided(self, mach: float, alpha_deg: float, speedbrake_deg: float) -> tuple:
+        """(up, down): 3x3 one-sided slopes through NasaMixer for positive (up) and negative (down)
+        virtual commands; columns (roll, pitch, yaw)."""
+        v = self._interp(mach, alpha_deg, speedbrake_deg, _VIRT_UP, 18)
+        return (((v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8])),
+                ((v[9], v[10], v[11]), (v[12], v[13], v[14]), (v[15], v[16], v[17])))
+
     def virtual_coeffs(self, mach: float, alpha_deg: float, speedbrake_deg: float) -> tuple:
         """3x3 d(Cl, Cm_cg, Cn_cg)/d(virtual deg) through NasaMixer; columns (roll, pitch, yaw)."""
         v = self._interp(mach, alpha_deg, speedbrake_deg, _VIRT, 9)
@@ -187,6 +202,13 @@ class EffectivenessModel:
         kp, kq, kr = (qbar_psf * k for k in self._k)
         return (tuple(kp * x for x in v[0:7]), tuple(kq * x for x in v[7:14]), tuple(kr * x for x in v[14:21]))
 
+    def surface_b_sided(self, mach: float, alpha_deg: float, speedbrake_deg: float, qbar_psf: float) -> tuple:
+        """(up, down): 3x7 one-sided angular accelerations (rad/s^2) per surface deg, as surface_b."""
+        self._check_qbar(qbar_psf)
+        up, dn = self.surface_coeffs_sided(mach, alpha_deg, speedbrake_deg)
+        k = self._k
+        return tuple(tuple(tuple(qbar_psf * k[r] * x for x in m[r]) for r in range(3)) for m in (up, dn))
+
     def virtual_commands(self, mach: float, alpha_deg: float, speedbrake_deg: float, qbar_psf: float,
                          pdot_c: float, qdot_c: float, rdot_c: float) -> tuple[float, float, float]:
         """B_A of eq. 8.47: virtual deflections (pitch_deg, roll_deg, yaw_deg) for the commanded
@@ -194,6 +216,42 @@ class EffectivenessModel:
         near singularity, see the module docstring). Not clamped: NasaMixer clamps to +/-30 deg."""
         b = self.virtual_b(mach, alpha_deg, speedbrake_deg, qbar_psf)
         roll, pitch, yaw = solve3(b, pdot_c, qdot_c, rdot_c)
+        return pitch, roll, yaw
+
+    def virtual_b_sided(self, mach: float, alpha_deg: float, speedbrake_deg: float, qbar_psf: float,
+                        roll_deg: float, pitch_deg: float, yaw_deg: float) -> tuple:
+        """3x3 like virtual_b, each column the one-sided slope on the side of that virtual command
+        (>= 0: up, < 0: down), i.e. the mixer's exact effectiveness for a command of those signs
+        (within NASA's 15-deg table segments and away from the mixer's clamps)."""
+        self._check_qbar(qbar_psf)
+        up, dn = self.virtual_coeffs_sided(mach, alpha_deg, speedbrake_deg)
+        sides = (up if roll_deg >= 0.0 else dn, up if pitch_deg >= 0.0 else dn, up if yaw_deg >= 0.0 else dn)
+        k = self._k
+        return tuple(tuple(qbar_psf * k[r] * sides[c][r][c] for c in range(3)) for r in range(3))
+
+    def virtual_commands_sided(self, mach: float, alpha_deg: float, speedbrake_deg: float, qbar_psf: float,
+                               pdot_c: float, qdot_c: float, rdot_c: float) -> tuple[float, float, float]:
+        """B_A with one-sided effectiveness: (pitch_deg, roll_deg, yaw_deg) solving
+        virtual_b_sided(signs of the solution) x = [pdot_c, qdot_c, rdot_c].
+
+        Starts from the central-difference solution, then re-solves with the columns of its signs
+        (at most 3 times) until the signs repeat. A channel whose sign still flips (its command is
+        near zero, where either side is within a small error) keeps the central column."""
+        b = self.virtual_b(mach, alpha_deg, speedbrake_deg, qbar_psf)
+        x = solve3(b, pdot_c, qdot_c, rdot_c)
+        central = [False, False, False]
+        for _ in range(3):
+            bs = self.virtual_b_sided(mach, alpha_deg, speedbrake_deg, qbar_psf, *x)
+            cols = [[bs[r][c] if not central[c] else b[r][c] for r in range(3)] for c in range(3)]
+            m = tuple(tuple(cols[c][r] for c in range(3)) for r in range(3))
+            y = solve3(m, pdot_c, qdot_c, rdot_c)
+            flips = [(y[c] >= 0.0) != (x[c] >= 0.0) and not central[c] for c in range(3)]
+            x = y
+            if not any(flips):
+                break
+            for c in range(3):
+                central[c] = central[c] or flips[c]
+        roll, pitch, yaw = x
         return pitch, roll, yaw
 
 

@@ -80,8 +80,8 @@ def test_grid_derivatives_equal_dml_central_differences(em, tool, dave_model, ma
         sp[j], sm[j] = xp, xm
         fp, fm = _dml_cg(dave_model, tool, mach, alpha, sp), _dml_cg(dave_model, tool, mach, alpha, sm)
         for k in range(3):
-            assert bs[k][j] == pytest.approx((fp[k] - fm[k]) / (xp - xm), rel=1e-8, abs=1e-13)
-    assert em.cl(mach, alpha, sb) == pytest.approx(dave_model.evaluate(tool._inputs(mach, alpha, base))["CL"], rel=1e-9)
+            assert bs[k][j] == pytest.approx((fp[k] - fm[k]) / (xp - xm), rel=1e-7, abs=1e-12)  # 8 digits stored
+    assert em.cl(mach, alpha, sb) == pytest.approx(dave_model.evaluate(tool._inputs(mach, alpha, base))["CL"], rel=1e-7)
 
 
 # ------------------------------------------------------------------------- vs JSBSim
@@ -231,3 +231,44 @@ def test_onboard_modules_never_import_jsbsim():
     code = ("import sys, flightctl.effectiveness, flightctl.allocation_ls; "
             "assert 'jsbsim' not in sys.modules, 'jsbsim imported'")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=str(ROOT))
+
+
+# ------------------------------------------------------------------ one-sided slopes
+def test_one_sided_slopes_match_jsbsim_and_differ_at_the_wing_flap_kink(em, sim):
+    """NASA's wing-flap tables have a breakpoint at 0 deg: the one-sided slopes are JSBSim's
+    forward/backward differences, the central one their mean, and at Mach 0.9 the TE-down pitch
+    power is about 40 % of the TE-up one."""
+    mach, alpha, sb, h = 0.9, 4.0, 0.0, 25000.0
+    base = list(em.base_deflection_deg(sb))
+    a0, st = _accel(sim, mach, alpha, base, h)
+    up, dn = em.surface_b_sided(st.mach, st.alpha_deg, sb, st.qbar_psf)
+    central = em.surface_b(st.mach, st.alpha_deg, sb, st.qbar_psf)
+    for j in (0, 1, 6):  # wing flaps and rudder (both sides free at SB 0)
+        sp, sm = list(base), list(base)
+        sp[j], sm[j] = 1.0, -1.0
+        ap, _ = _accel(sim, mach, alpha, sp, h)
+        am, _ = _accel(sim, mach, alpha, sm, h)
+        for k in range(3):
+            assert up[k][j] == pytest.approx(ap[k] - a0[k], rel=1e-5, abs=1e-9)
+            assert dn[k][j] == pytest.approx(a0[k] - am[k], rel=1e-5, abs=1e-9)
+            assert central[k][j] == pytest.approx(0.5 * (up[k][j] + dn[k][j]), rel=1e-6, abs=1e-12)
+    assert up[1][0] / dn[1][0] == pytest.approx(0.40, abs=0.03)
+
+
+@pytest.mark.parametrize("mach,alpha,sb,h", [(0.6, 6.0, 30.0, 20000.0), (0.9, 4.0, 45.0, 25000.0),
+                                             (1.2, 10.0, 0.0, 35000.0), (0.95, 16.0, 30.0, 30000.0)])
+def test_sided_b_a_through_nasa_mixer_achieves_the_commanded_accelerations_in_jsbsim(em, sim, mach, alpha, sb, h):
+    """Closed chain eq. 8.47 -> 8.48 on the table grid: NasaMixer(virtual_commands_sided(a_c)) gives
+    a_c in JSBSim within 0.1 % of the largest; the central-difference B_A misses by 3-45 % here."""
+    a0, st = _accel(sim, mach, alpha, list(em.base_deflection_deg(sb)), h)
+    mixer = NasaMixer()
+    for acc_c in ((0.3, -0.2, 0.05), (-0.5, 0.3, -0.1), (0.1, 0.4, 0.0)):
+        pitch, roll, yaw = em.virtual_commands_sided(st.mach, st.alpha_deg, sb, st.qbar_psf, *acc_c)
+        got, _ = _accel(sim, mach, alpha, list(mixer.allocate(pitch, roll, yaw, sb).commands_deg), h)
+        scale = max(abs(x) for x in acc_c)
+        for k in range(3):
+            assert got[k] - a0[k] == pytest.approx(acc_c[k], abs=1e-3 * scale), (acc_c, k)
+        # The sided matrix of those signs maps the commands back to a_c (round trip).
+        b = em.virtual_b_sided(st.mach, st.alpha_deg, sb, st.qbar_psf, roll, pitch, yaw)
+        back = [b[i][0] * roll + b[i][1] * pitch + b[i][2] * yaw for i in range(3)]
+        assert back == pytest.approx(list(acc_c), rel=1e-9, abs=1e-12)

@@ -8,9 +8,16 @@ ground effect (H_rwy 10,000 ft), beta 0, body rates 0:
   surface_*   d(Cl, Cm, Cn)/d(surface) per deg about the CG, for each of the 7 surfaces
               (SURFACE_ORDER) about the speedbrake's base deflection: central difference of
               +/-1 deg, one-sided (1 deg) where the base sits on a position limit;
+  surface_*_up / _down   one-sided slopes (forward / backward 1 deg) of the same: NASA's flap tables
+              are piecewise linear in deflection with breakpoints every 15 deg *including the base
+              deflections* (wing flaps 0; lower flaps 0/15/30/45), so the central difference is the
+              average of two different segment slopes there (TE-down wing-flap pitch power is 37-97 %
+              of TE-up); the one-sided values are the exact slopes of the adjacent segments. At a
+              position limit the missing side repeats the other;
   virtual_*   d(Cl, Cm, Cn)/d(virtual pitch, roll, yaw deg) through NasaMixer about zero
               pitch/roll/yaw at that speedbrake (central differences of +/-1 virtual deg; the
-              mixer's own clamps apply, so at SB 0 a roll command moves one flap of each pair);
+              mixer's own clamps apply, so at SB 0 a roll command moves one flap of each pair), and
+              the one-sided virtual_*_up / _down (forward / backward 1 virtual deg);
   CL, CD, Cm_mrp, Cm_cg       base (clean at that speedbrake) coefficients;
   CN_alpha_per_rad            d(CL cos a + CD sin a)/d(alpha) per rad: central difference of
               +/-0.5 deg, forward (0 .. +1 deg) at alpha = -2 deg, the floor of NASA's alpha limiter.
@@ -77,7 +84,7 @@ K_CM = DX_FT / REFERENCE["cbar_ft"]  # Cm_cg = Cm_mrp + K_CM * CN
 K_CN = DX_FT / REFERENCE["b_ft"]  # Cn_cg = Cn_mrp + K_CN * CY
 
 DML_SURFACE = ("DWFL", "DWFR", "DBFUL", "DBFUR", "DBFLL", "DBFLR", "DRUD")  # SURFACE_ORDER
-SIG = 10  # significant digits written
+SIG = 8  # significant digits written
 
 
 class IncrementalEvaluator:
@@ -168,6 +175,8 @@ def point(inc: IncrementalEvaluator, ref: tuple, mixer: NasaMixer, mach: float, 
     cl0, cm0, cn0, _ = _cg_coeffs(base, alpha)
     # Per-surface derivatives.
     surf_d = [[0.0] * 7 for _ in range(3)]
+    surf_up = [[0.0] * 7 for _ in range(3)]
+    surf_dn = [[0.0] * 7 for _ in range(3)]
     for j, name in enumerate(DML_SURFACE):
         lo, hi = LIMITS_DEG[j]
         x0 = base_surf[j]
@@ -180,10 +189,18 @@ def point(inc: IncrementalEvaluator, ref: tuple, mixer: NasaMixer, mach: float, 
             ins = dict(base_in)
             ins[name] = x
             vals.append(_cg_coeffs(inc.evaluate_from(base, ins, [name]), alpha)[:3])
+        f0 = (cl0, cm0, cn0)
         for k in range(3):
             surf_d[k][j] = (vals[0][k] - vals[1][k]) / (xp - xm)
+            # One-sided slopes; at a position limit the missing side repeats the other one.
+            up = (vals[0][k] - f0[k]) / (xp - x0) if xp > x0 else None
+            dn = (f0[k] - vals[1][k]) / (x0 - xm) if xm < x0 else None
+            surf_up[k][j] = up if up is not None else dn
+            surf_dn[k][j] = dn if dn is not None else up
     # Virtual-channel derivatives through NasaMixer, columns (pitch, roll, yaw).
     virt_d = [[0.0] * 3 for _ in range(3)]
+    virt_up = [[0.0] * 3 for _ in range(3)]
+    virt_dn = [[0.0] * 3 for _ in range(3)]
     for c in range(3):
         vals = []
         for s in (DELTA_DEG, -DELTA_DEG):
@@ -199,6 +216,8 @@ def point(inc: IncrementalEvaluator, ref: tuple, mixer: NasaMixer, mach: float, 
             vals.append(_cg_coeffs(inc.evaluate_from(base, ins, changed), alpha)[:3])
         for k in range(3):
             virt_d[k][c] = (vals[0][k] - vals[1][k]) / (2.0 * DELTA_DEG)
+            virt_up[k][c] = (vals[0][k] - (cl0, cm0, cn0)[k]) / DELTA_DEG
+            virt_dn[k][c] = ((cl0, cm0, cn0)[k] - vals[1][k]) / DELTA_DEG
     # Normal-force slope.
     a_hi = alpha + ALPHA_STEP_DEG
     a_lo = alpha - ALPHA_STEP_DEG if alpha > ALPHA_DEG[0] else alpha
@@ -214,7 +233,11 @@ def point(inc: IncrementalEvaluator, ref: tuple, mixer: NasaMixer, mach: float, 
         "Cm_cg": cm0,
         "CN_alpha_per_rad": cn_alpha,
         "surface": surf_d,
+        "surface_up": surf_up,
+        "surface_down": surf_dn,
         "virtual": virt_d,
+        "virtual_up": virt_up,
+        "virtual_down": virt_dn,
     }
 
 
@@ -226,9 +249,9 @@ def generate(dml_path: str) -> str:
     inc = IncrementalEvaluator(model)
     mixer = NasaMixer()
     scalars = {k: [] for k in ("CL", "CD", "Cm_mrp", "Cm_cg", "CN_alpha_per_rad")}
-    mats = {k: [] for k in ("surface_dCl_per_deg", "surface_dCm_per_deg", "surface_dCn_per_deg",
-                            "virtual_dCl_per_deg", "virtual_dCm_per_deg", "virtual_dCn_per_deg")}
     rows = ("dCl", "dCm", "dCn")
+    kinds = ("", "_up", "_down")
+    mats = {f"{grp}_{row}{kind}_per_deg": [] for grp in ("surface", "virtual") for kind in kinds for row in rows}
     for mach in MACH:
         ref_in = _inputs(mach, ALPHA_DEG[0], base_deflection(SPEEDBRAKE_DEG[0]))
         ref = (ref_in, model.evaluate(ref_in))
@@ -237,9 +260,11 @@ def generate(dml_path: str) -> str:
                 p = point(inc, ref, mixer, mach, alpha, sb)
                 for k in scalars:
                     scalars[k].append(_r(p[k]))
-                for i, row in enumerate(rows):
-                    mats[f"surface_{row}_per_deg"].extend(_r(x) for x in p["surface"][i])
-                    mats[f"virtual_{row}_per_deg"].extend(_r(x) for x in p["virtual"][i])
+                for grp in ("surface", "virtual"):
+                    for kind in kinds:
+                        mat = p[grp + kind]
+                        for i, row in enumerate(rows):
+                            mats[f"{grp}_{row}{kind}_per_deg"].extend(_r(x) for x in mat[i])
     header = {
         "description": (
             "HL-20 onboard control-effectiveness tables (flightctl.effectiveness). Gear up, out of ground "
@@ -247,7 +272,10 @@ def generate(dml_path: str) -> str:
             "(Cm_cg = Cm_mrp + 0.015*CN, Cn_cg = Cn_mrp + (0.015 L/b)*CY, CN = CL cos a + CD sin a). "
             "surface_*: per-deg derivatives for each surface (surface_order) about the speedbrake's base "
             "deflection (central +/-1 deg, one-sided at a position limit). virtual_*: per virtual deg "
-            "through NasaMixer about zero pitch/roll/yaw, columns (pitch, roll, yaw). CN_alpha per rad "
+            "through NasaMixer about zero pitch/roll/yaw, columns (pitch, roll, yaw). *_up / *_down: one-sided "
+            "slopes (forward / backward 1 deg; NASA's flap tables are piecewise linear with a breakpoint at the "
+            "base, so these are the exact slopes of the adjacent segments; at a position limit the missing "
+            "side repeats the other). CN_alpha per rad "
             "(central +/-0.5 deg, forward at alpha -2). Generated by tools/gen_effectiveness.py; do not edit."),
         "source": {"file": "HL20_aero.dml", "sha256": sha},
         "generator": "tools/gen_effectiveness.py",
@@ -263,6 +291,7 @@ def generate(dml_path: str) -> str:
         "base_deflection_deg": [base_deflection(sb) for sb in SPEEDBRAKE_DEG],
         "index_order": ("scalars [mach][alpha][speedbrake]; surface_* [mach][alpha][speedbrake][surface]; "
                         "virtual_* [mach][alpha][speedbrake][pitch, roll, yaw]; all flattened row-major"),
+        "value_digits": SIG,
     }
     lines = ["{"]
     items = list(header.items()) + list(scalars.items()) + list(mats.items())
