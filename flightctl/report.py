@@ -276,8 +276,11 @@ def table_touchdown(case: Case) -> tuple[list[str], list[list[str]]]:
 def table_surfaces(case: Case) -> tuple[list[str], list[list[str]]]:
     """Whole flight; with a gust window, its mean |rate| and rate-saturated time as two more columns."""
     gust = any(m.get("gust_window") for m in case.metrics.values())
-    head = ["controller", "surface", "mean abs rate (deg/s)", "max abs rate (deg/s)", "rate sat (% time)",
-            "position sat (% time)", "at low stop (%)", "at high stop (%)"]
+    lims = sorted({e["rate_limit_dps"] for m in case.metrics.values() for e in m["surfaces"].values()})
+    lim = "/".join(f"{x:g}" for x in lims) or f"{M.RATE_LIMIT_DPS:g}"
+    head = ["controller", "surface", "mean abs rate (deg/s)", "max abs rate (deg/s)",
+            f"rate sat (% time at >= {M.RATE_SAT_FRACTION:g} x {lim} deg/s)",
+            f"position sat (% time within {M.POS_SAT_MARGIN_DEG:g} deg of a stop)", "at low stop (%)", "at high stop (%)"]
     if gust:
         head += ["gust: mean abs rate (deg/s)", "gust: rate sat (% time)"]
     rows = []
