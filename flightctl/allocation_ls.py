@@ -10,13 +10,19 @@ through NasaMixer, using the onboard effectiveness model (flightctl.effectivenes
 
     d = Bv(M, alpha, SB) [roll, pitch, yaw]            (dCl, dCm_cg, dCn_cg about the CG)
 
-and the seven deflections x solve the bounded least-squares problem
+(one_sided=True, the default: each column of Bv is the one-sided slope on the side of its command,
+which is what the mixer really produces - NASA's flap tables kink at the base deflections; False:
+the central differences). The seven deflections x solve the bounded least-squares problem
 
     min  W_M^2 |T (Bs (x - x0) - d)|^2  +  W_SB^2 ((x_LL + x_LR)/2 - SB)^2  +  W_REG^2 |x - x0|^2
     s.t. max(lo_i, x_prev_i - R dt) <= x_i <= min(hi_i, x_prev_i + R dt)
 
-  Bs   3x7 per-surface derivatives at the condition (per deg), x0 the speedbrake's base deflection
-       (NasaMixer's schedule: lower flaps SB, upper flaps -SB/3 up to 15 deg then 10 - SB);
+  Bs   3x7 per-surface slopes at the condition (per deg), x0 the speedbrake's base deflection
+       (NasaMixer's schedule: lower flaps SB, upper flaps -SB/3 up to 15 deg then 10 - SB).
+       Pass 1 uses the central slopes. With one_sided, pass 2 puts each surface on the side of x0
+       pass 1 moved it to (bound cut at x0) and uses that side's slope, exact over NASA's 15-deg
+       table segment; a surface held at x0 by the cut with a binding multiplier is flipped to the
+       other side and the pass repeated (at most 3 passes in all);
   T    diag(S b/Ixx, S cbar/Iyy, S b/Izz) / s: rows in angular acceleration per unit qbar, so the three
        axes are weighted by the angular acceleration they lose, divided by a common scale s (the
        largest row norm of that matrix) so that one unit ~ one degree of the most effective surface
@@ -33,11 +39,15 @@ floats, Cholesky per iteration, no numpy per step); tests/test_allocation_ls.py 
 scipy.optimize.lsq_linear (method "bvls") on the stacked least-squares form. A surface whose bounds
 coincide (rate limit 0) is held there.
 
-A surface is reported saturated when its solution sits on a bound (position or rate) that binds, i.e.
-the objective's gradient points out of the box there (KKT multiplier above tolerance). When the demand
-is infeasible the result is the weighted least-squares compromise; ``residual_coeffs`` (dCl, dCm, dCn
-demanded minus achieved) and ``residual_rps2`` (the same in angular acceleration at the condition's qbar)
-say by how much.
+A surface is reported saturated when its solution sits on a position or rate bound that binds, i.e.
+the objective's gradient points out of the box there (KKT multiplier above KKT_TOL); the cuts at x0
+of pass 2 are not limits and are not reported. A binding bound does not by itself mean a moment
+shortfall (the other surfaces may make it up). When the demand is infeasible the result is the
+weighted least-squares compromise; ``residual_coeffs`` (dCl, dCm, dCn demanded minus achieved) and
+``residual_rps2`` (the same in angular acceleration at the condition's qbar) say by how much, and
+``sides`` the side of x0 each surface used (None with one_sided=False).
+
+Cost (CPython, random commands): about 0.1 ms per call with one pass, 0.3-0.4 ms with the one-sided passes.
 """
 
 from __future__ import annotations

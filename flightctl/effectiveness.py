@@ -23,6 +23,18 @@ zero and its command is 0) and the normalised determinant h = |det| (the Hadamar
 orthogonal columns) is compared with H_MIN = 0.02. For h >= H_MIN the exact inverse is used; below,
 damped least squares (B~'B~ + mu^2 I) y = B~' a with mu = MU0 * (1 - h/H_MIN), MU0 = 0.1, which
 is continuous with the exact inverse at h = H_MIN and bounded at h = 0.
+
+One-sided slopes. NASA's flap tables are piecewise linear in deflection with breakpoints at the base
+deflections (wing flaps at 0 deg; lower body flaps at 0/15/30/45 deg), so the central difference at
+the base is the mean of two different segment slopes: at Mach 0.9 the TE-down wing-flap pitch power
+is about 40 % of the TE-up one. ``surface_b_sided`` / ``virtual_b_sided`` give the slope on each
+side (exact over the 15-deg segment), and ``virtual_commands_sided`` inverts the matrix whose
+columns are on the side of the resulting commands: through NasaMixer it delivers the commanded
+angular accelerations in JSBSim to 0.1 % on the grid where the central B_A misses by 3-45 %
+(docs/effectiveness.md). ``virtual_commands`` stays the inverse of the central ``virtual_b``.
+
+Per call (CPython): virtual_b and virtual_commands about 15 us, surface_b about 20 us,
+virtual_commands_sided about 45 us; loading the tables in __init__ about 45 ms.
 """
 
 from __future__ import annotations
