@@ -46,6 +46,7 @@ LIMITS_DEG = (
     (-30.0, 30.0),
 )
 VIRTUAL_LIMIT_DEG = 30.0
+SURFACE_RATE_LIMIT_DPS = 30.0  # every surface's actuator rate limit (aircraft/hl20/README.md)
 ELEVATOR_WING_FLAP_SPAN_DEG = 15.0
 
 

@@ -263,6 +263,10 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     }
     if monitor.touchdown is not None:
         summary["touchdown"] = monitor.touchdown.as_dict()
+    taem = getattr(guid, "taem", None)
+    if taem is not None and getattr(taem, "side", 0):
+        summary["hac"] = {"x_exit_ft": float(taem.x_exit), "rf_ft": float(taem.rf), "k_ftpdeg2": float(taem.k),
+                          "side": int(taem.side)}
     result = RunResult(columns=columns, summary=summary, phase_names=list(PHASE_NAMES))
     try:
         summary["metrics"] = run_metrics(result)

@@ -43,13 +43,13 @@ SURFACE_LIMITS_DEG: dict[str, tuple[float, float]] = {
     "rudder": (-30.0, 30.0),
 }
 SURFACES = tuple(SURFACE_LIMITS_DEG)
-RATE_LIMIT_DPS = 60.0
+from .allocation import SURFACE_RATE_LIMIT_DPS as RATE_LIMIT_DPS  # noqa: E402  (30 deg/s, the aircraft's)
 RATE_SAT_FRACTION = 0.98
 """An interval is rate-saturated when |rate| >= 0.98 * limit."""
 POS_SAT_MARGIN_DEG = 0.5
 """A sample is position-saturated within 0.5 deg of either stop."""
 GUST_WINDOW_S = 20.0
-GUST_EVENT_KINDS = ("alpha_imposed", "cosine", "gust")
+GUST_EVENT_KINDS = ("alpha_imposed", "cosine", "gust", "gust_start")  # gust_start: the flight loop's event
 
 
 @dataclass(frozen=True)

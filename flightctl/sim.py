@@ -44,7 +44,7 @@ SURFACE_LIMITS_DEG = {
     "right_lower_body_flap": (0.0, 60.0),
     "rudder": (-30.0, 30.0),
 }
-SURFACE_RATE_LIMIT_DPS = 30.0  # every surface; see tools/gen_hl20.py
+from .allocation import SURFACE_RATE_LIMIT_DPS  # noqa: E402  (every surface; see tools/gen_hl20.py)
 GEAR_TRANSIT_S = 4.0
 MAIN_GEAR_UNITS = (1, 2)
 NOSE_GEAR_UNIT = 0
