@@ -123,7 +123,10 @@ def cmd_fly(args) -> int:
                                        runway=get_runway(scenario.runway.id))
     except ValueError as exc:
         return _error(str(exc))
-    result = fly(scenario, autopilot, streamer=stream, stream_every=getattr(args, "rerun_every", 50))
+    from .loop import FlightConfig
+
+    result = fly(scenario, autopilot, config=FlightConfig(allocator=args.allocator), streamer=stream,
+                 stream_every=getattr(args, "rerun_every", 50))
     result.save(out)
     if stream is not None:
         stream.close(result)
@@ -210,6 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--controller", choices=("pid", "smc"), default="pid")
     f.add_argument("--out", default=None)
     f.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    f.add_argument("--allocator", choices=("nasa", "constrained"), default="nasa",
+                   help="NASA TM-107580 mixer (default) or the constrained least-squares allocator")
     f.set_defaults(func=cmd_fly)
     from . import viz_rerun
 

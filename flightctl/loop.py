@@ -58,6 +58,17 @@ class Sensors:
 class FlightConfig:
     autopilot_rate_hz: float | None = None  # None: the autopilot's own rate_hz
     record_every: int = 1  # record one row every N physics steps
+    allocator: str = "nasa"  # "nasa": TM-107580 mixer; "constrained": bounded least squares
+
+
+def make_allocator(name: str):
+    if name == "nasa":
+        return NasaMixer(BODY_FLAP_PITCH_GAIN)
+    if name == "constrained":
+        from .allocation_ls import ConstrainedAllocator
+
+        return ConstrainedAllocator()
+    raise ValueError(f"allocator = {name!r}; allowed: nasa, constrained")
 
 
 def initial_condition(sim: Simulation, scenario) -> InitialCondition:
@@ -132,6 +143,10 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     ap_every = max(1, int(round(rate / ap_rate_req)))
     ap_dt = ap_every / rate
     vcmd = autopilot.step(meas, gcmd, ap_dt)
+    if conditioned:
+        mixer.reset(list(ic.surfaces_deg.get(s, 0.0) for s in SURFACE_ORDER))
+        mixer.set_dt(ap_dt)
+        mixer.set_condition(meas.mach, meas.alpha_deg, meas.qbar_psf)
     alloc = mixer.allocate(vcmd.pitch_deg, vcmd.roll_deg, vcmd.yaw_deg, vcmd.speedbrake_deg)
 
     n_max = int(math.ceil(scenario.sim.t_max_s * rate)) + 1
@@ -161,6 +176,8 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
         # 3. autopilot and allocator at their rate
         if k % ap_every == 0:
             vcmd = autopilot.step(meas, gcmd, ap_dt)
+            if conditioned:
+                mixer.set_condition(meas.mach, meas.alpha_deg, meas.qbar_psf)
             alloc = mixer.allocate(vcmd.pitch_deg, vcmd.roll_deg, vcmd.yaw_deg, vcmd.speedbrake_deg)
             cmds = alloc.commands_deg
         # 4. commands and atmosphere to JSBSim
@@ -252,6 +269,7 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
             "seed": scenario.seed,
             "physics_rate_hz": rate,
             "autopilot_rate_hz": rate / ap_every,
+            "allocator": cfg.allocator,
             "guidance_rates_hz": {"taem": getattr(guid, "taem_rate_hz", None), "approach_landing": getattr(guid, "al_rate_hz", None)},
             "flightctl": __version__,
             "jsbsim": sim.fdm.get_version(),
