@@ -136,7 +136,8 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     if hasattr(autopilot, "trim_virtual_deg"):
         autopilot.trim_virtual_deg = ic.trim_virtual_deg
     autopilot.reset(meas, gcmd)
-    mixer = NasaMixer()
+    mixer = make_allocator(cfg.allocator)
+    conditioned = hasattr(mixer, "set_condition")
     rate = sim.rate_hz
     # The autopilot runs every ap_every physics steps: its actual rate is rate / ap_every
     # (the nearest whole divisor of the physics rate to the requested one; recorded).
