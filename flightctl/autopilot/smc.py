@@ -47,7 +47,12 @@ through a first-order filter of time constant tau_i: condition (c) of sec. 8.3.3
 is about these filters.
 
 B_A (8.47): L_c, M_c, N_c -> virtual deflections through the onboard model's
-3x3 inverse (flightctl.effectiveness.EffectivenessModel.virtual_commands).
+3x3 inverse (flightctl.effectiveness.EffectivenessModel.virtual_commands, central-difference
+slopes). NASA's flap tables kink at the base deflections, so this inverse can miss the
+commanded acceleration by up to 45 % (Mach 0.9, trailing edge down, docs/effectiveness.md);
+the one-sided inverse is exact on the grid but switches slope when a command crosses zero,
+which made the pitch command jump around trim in our tests. We keep the continuous central
+inverse and leave the gain error to the observers, which is what they are for.
 
 Parameter conditions of sec. 8.3.3, checked at construction:
   (a) K_i > 0 for every channel;
