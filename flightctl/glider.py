@@ -8,8 +8,11 @@ a 10 deg/s rate limit and the gear extends in 5 s.
 Angle of attack is solved each step from the lagged load factor through the trimmed polar
 (flightctl/data/hl20_trim_polar.json, generated from NASA's HL-20 DAVE-ML model by
 tools/derive_guidance.py): the normal-force coefficient C_N = CL cos(a) + CD sin(a) must equal
-nz W / (qbar S).  Lift and drag then come from the same polar (trimmed: wing flaps zero the
-pitching moment about the CG), with the ground-effect table below h/b = 2.5.
+nz W / (qbar S).  Lift and drag then come from the same polar, trimmed as the vehicle is flown:
+surfaces through NASA's mixer (speedbrake = lower body flaps open, upper body flaps raised; pitch
+trim = virtual elevator incl. the body flaps), with the ground-effect table below h/b = 2.5.
+Alpha is capped at the largest trimmable alpha (5-8 deg supersonic with the speedbrake closed), so
+the glider cannot pull more load factor than the real vehicle can trim.
 
 Equations (wind axes, air-relative; a constant wind may be added to the ground track):
   dV/dt     = -D/m - g sin(gamma)
@@ -58,8 +61,9 @@ class TrimPolar:
         self.sb = d["speedbrake_deg"]
         self.cl = d["CL"]
         self.cd = d["CD"]
-        self.dwf = d["dwf_trim_deg"]
+        self.de_trim = d["de_trim_deg"]
         self.trimmed = d["trimmed"]
+        self.cm_nose_up = d["cm_cg_full_nose_up"]
         ge = d["ground_effect"]
         self.hob = ge["hob"]
         self.bspan_ft = ge["bspan_ft"]
@@ -108,14 +112,44 @@ class TrimPolar:
             cd += dcd
         return cl, cd
 
+    def alpha_max_trim_deg(self, mach: float, speedbrake_deg: float, gear_norm: float) -> float:
+        """Largest alpha the +/-30 deg virtual elevator can trim (full nose up: Cm about the CG = 0).
+
+        The pitching moment at full nose-up elevator is interpolated in Mach, speedbrake and gear
+        (the DAVE-ML tables are linear between their breakpoints) and its first zero crossing in
+        alpha is returned; the tabulated alpha maximum if it never crosses.  Supersonic (Mach
+        1.6-2.5) this is 5-8 deg with the speedbrake closed and less with it open."""
+        im, fm = _bracket(self.mach, mach)
+        isb, fsb = _bracket(self.sb, speedbrake_deg)
+        g = min(max(gear_norm, 0.0), 1.0)
+        tab = self.cm_nose_up
+        al = self.alpha_deg
+        prev = None
+        for ia in range(len(al)):
+            def corner(ig):
+                a0 = tab[ig][isb][im][ia] + fm * (tab[ig][isb][im + 1][ia] - tab[ig][isb][im][ia])
+                a1 = tab[ig][isb + 1][im][ia] + fm * (tab[ig][isb + 1][im + 1][ia] - tab[ig][isb + 1][im][ia])
+                return a0 + fsb * (a1 - a0)
+            c = corner(0)
+            if g > 0.0:
+                c += g * (corner(1) - c)
+            if c < 0.0:
+                if prev is None:
+                    return al[0]
+                return al[ia - 1] + prev / (prev - c) * (al[ia] - al[ia - 1])
+            prev = c
+        return al[-1]
+
     def alpha_for_cn(self, cn_req: float, mach: float, speedbrake_deg: float,
                      gear_norm: float, h_rwy_ft: float) -> tuple[float, float, float]:
         """Alpha (deg) giving the normal-force coefficient cn_req; clamped to the alpha range.
 
         Returns (alpha_deg, CL, CD).  Bisection on the tabulated alpha range (C_N increases
-        with alpha over the HL-20 data, -2..26 deg).
+        with alpha over the HL-20 data, -2..26 deg), capped at the largest trimmable alpha
+        (alpha_max_trim_deg): a load factor beyond it is not attainable.
         """
-        lo, hi = self.alpha_min_deg, self.alpha_max_deg
+        lo = self.alpha_min_deg
+        hi = max(min(self.alpha_max_deg, self.alpha_max_trim_deg(mach, speedbrake_deg, gear_norm)), lo + 0.5)
 
         def cn(a):
             cl, cd = self.coefficients(a, mach, speedbrake_deg, gear_norm, h_rwy_ft)

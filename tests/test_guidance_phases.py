@@ -73,7 +73,8 @@ def test_hac_to_prefinal_below_5_deg_turn():
 
 def test_sturn_entered_above_energy_line_and_left_below():
     t = TaemGuidance(side=1)
-    s = _state(x=-250000.0, y=-20000.0, h=60000.0, v=1500.0, mach=1.5, psi=0.0)
+    # Mach 1.0 (below MACH_SB_CLOSED, above which the speedbrake stays closed)
+    s = _state(x=-250000.0, y=-20000.0, h=60000.0, v=1500.0, mach=1.0, psi=0.0)
     rtg, _ = t.predicted_rtg(s.x_rwy_ft, s.y_rwy_ft, 1)
     e_line = pr.energy_nominal_ft(rtg) + pr.energy_sturn_delta_ft(rtg)
     # put the vehicle 5,000 ft of energy above the S-turn line
@@ -84,6 +85,19 @@ def test_sturn_entered_above_energy_line_and_left_below():
     s.t_s = 0.5
     s.h_rwy_ft = pr.energy_nominal_ft(rtg) - s.vtas_fps ** 2 / (2 * G)
     assert t.step(s)[3] == PH_ACQ
+
+
+def test_speedbrake_closed_supersonic_even_in_sturn():
+    # docs/guidance.md 2: through NASA's mixer the speedbrake costs supersonic pitch trim (largest
+    # trimmable alpha at Mach 2: 5.1 deg closed, 2.9 deg at SB 15), so it stays shut above MACH_SB_CLOSED
+    t = TaemGuidance(side=1)
+    s = _state(x=-250000.0, y=-20000.0, h=60000.0, v=1500.0, mach=1.5, psi=0.0)
+    rtg, _ = t.predicted_rtg(s.x_rwy_ft, s.y_rwy_ft, 1)
+    s.h_rwy_ft = pr.energy_nominal_ft(rtg) + pr.energy_sturn_delta_ft(rtg) + 5000.0 - s.vtas_fps ** 2 / (2 * G)
+    _, _, sb, ph = t.step(s)
+    assert ph == PH_STURN and sb == 0.0
+    s.mach, s.t_s = pr.MACH_SB_CLOSED - 0.01, 0.5
+    assert t.step(s)[2] == pr.SB_MAX_DEG
 
 
 def test_al_handover_windows_and_forced():

@@ -51,31 +51,82 @@ MACH = [0.3, 0.6, 0.8, 0.9, 0.95, 1.1, 1.2, 1.6, 2.0, 2.5, 3.0]
 SPEEDBRAKE_DEG = [0.0, 15.0, 30.0, 45.0, 60.0]
 GEAR_NORM = [0.0, 1.0]
 HOB = [0.2, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 2.5]
-FLAP_BP = [-30.0, -15.0, 0.0, 15.0, 30.0]
 
 
 # ----------------------------------------------------------------------------------- polar
-def _trim_point(model, alpha, mach, sb, gear_norm, h_rwy):
-    """Trim with the wing flaps. Returns (CL, CD, dwf_deg, trimmed)."""
-    vals = []
-    for dwf in FLAP_BP:
-        o = model.evaluate(dict(
-            ALP_UNLIM=alpha, BETA=0.0, XMACH=mach, PB=0.0, QB=0.0, RB=0.0, VRW=500.0,
-            H_rwy=h_rwy, DBFUL=0.0, DBFUR=0.0, DBFLL=sb, DBFLR=sb, DWFL=dwf, DWFR=dwf,
-            DRUD=0.0, DLG=90.0 * gear_norm))
-        a = math.radians(alpha)
-        cn = o["CL"] * math.cos(a) + o["CD"] * math.sin(a)
-        cm_cg = o["CM"] + (X_CG - X_MRP) * cn
-        vals.append((dwf, cm_cg, o["CL"], o["CD"]))
-    # CL, CD, CM are piecewise linear in the flap (tables interpolate linearly between the
-    # flap breakpoints), so the root of Cm_cg is found exactly on the segments.
-    for (d0, m0, l0, c0), (d1, m1, l1, c1) in zip(vals, vals[1:]):
-        if (m0 >= 0.0 >= m1) or (m0 <= 0.0 <= m1):
-            f = 0.0 if m1 == m0 else m0 / (m0 - m1)
-            return l0 + f * (l1 - l0), c0 + f * (c1 - c0), d0 + f * (d1 - d0), True
-    # not trimmable: take the flap limit with the smallest |Cm|
-    best = min(vals, key=lambda v: abs(v[1]))
-    return best[2], best[3], best[0], False
+# The polar is trimmed the way the vehicle is flown in JSBSim: every surface position comes from
+# NASA's mixer (flightctl.allocation.NasaMixer, body-flap pitch gain 1 as in the flight loop).
+# Speedbrake SB opens the lower body flaps by SB *and* raises the upper flaps by SB/3 (SB <= 15)
+# or SB - 10 (above); pitch trim is the virtual elevator (wing flaps, plus the body flaps beyond
+# +/-15 deg), +/-30 deg.  Where the virtual elevator saturates the point is untrimmable and the
+# largest trimmable alpha is recorded (supersonic the HL-20 cannot trim above ~5-8 deg).
+DE_BP = [-30.0, -22.5, -15.0, -7.5, 0.0, 7.5, 15.0, 22.5, 30.0]
+
+
+def _eval(model, mixer, alpha, mach, de, sb, gear_norm, h_rwy):
+    c = mixer.allocate(de, 0.0, 0.0, sb).commands_deg
+    o = model.evaluate(dict(
+        ALP_UNLIM=alpha, BETA=0.0, XMACH=mach, PB=0.0, QB=0.0, RB=0.0, VRW=500.0, H_rwy=h_rwy,
+        DWFL=c[0], DWFR=c[1], DBFUL=c[2], DBFUR=c[3], DBFLL=c[4], DBFLR=c[5], DRUD=c[6],
+        DLG=90.0 * gear_norm))
+    a = math.radians(alpha)
+    cn = o["CL"] * math.cos(a) + o["CD"] * math.sin(a)
+    return o["CL"], o["CD"], o["CM"] + (X_CG - X_MRP) * cn
+
+
+def _trim_point(model, mixer, alpha, mach, sb, gear_norm, h_rwy):
+    """Trim with the mixer's virtual elevator. Returns (CL, CD, de_deg, trimmed, cm_at_de-30).
+
+    CL, CD, CM are piecewise linear in de (mixer and table interpolation), so the root is found on
+    the bracketing grid segment by false position (exact on a linear piece)."""
+    vals = [(de,) + _eval(model, mixer, alpha, mach, de, sb, gear_norm, h_rwy) for de in DE_BP]
+    cm_nose_up = vals[0][3]
+    for v0, v1 in zip(vals, vals[1:]):
+        if (v0[3] >= 0.0 >= v1[3]) or (v0[3] <= 0.0 <= v1[3]):
+            lo, hi = v0, v1
+            for _ in range(4):
+                if hi[3] == lo[3]:
+                    break
+                de = lo[0] + lo[3] / (lo[3] - hi[3]) * (hi[0] - lo[0])
+                mid = (de,) + _eval(model, mixer, alpha, mach, de, sb, gear_norm, h_rwy)
+                if abs(mid[3]) < 1e-7:
+                    lo = hi = mid
+                    break
+                if (mid[3] >= 0.0) == (lo[3] >= 0.0):
+                    lo = mid
+                else:
+                    hi = mid
+            f = 0.0 if hi[3] == lo[3] else lo[3] / (lo[3] - hi[3])
+            return (lo[1] + f * (hi[1] - lo[1]), lo[2] + f * (hi[2] - lo[2]), lo[0] + f * (hi[0] - lo[0]),
+                    True, cm_nose_up)
+    best = min(vals, key=lambda v: abs(v[3]))  # not trimmable: the elevator limit nearer to trim
+    return best[1], best[2], best[0], False, cm_nose_up
+
+
+def _alpha_max(alphas, cm_nose_up):
+    """Largest alpha where full nose-up elevator still gives Cm >= 0 (linear between grid points)."""
+    a_max = alphas[0] if cm_nose_up[0] < 0.0 else None
+    for i in range(len(alphas)):
+        if cm_nose_up[i] >= 0.0 and (i + 1 == len(alphas) or cm_nose_up[i + 1] < 0.0):
+            if i + 1 == len(alphas):
+                a_max = alphas[i]
+            else:
+                a_max = alphas[i] + cm_nose_up[i] / (cm_nose_up[i] - cm_nose_up[i + 1]) * (alphas[i + 1] - alphas[i])
+            if all(c >= 0.0 for c in cm_nose_up[:i + 1]):
+                break
+    return a_max
+
+
+def _polar_row(args):
+    dml_path, ig, isb, im, h_rwy, mach = args
+    from flightctl import daveml
+    from flightctl.allocation import NasaMixer
+    model, mixer = _MODEL_CACHE.get(dml_path) or _MODEL_CACHE.setdefault(dml_path, (daveml.load(dml_path), NasaMixer()))
+    out = [_trim_point(model, mixer, a, mach, SPEEDBRAKE_DEG[isb], GEAR_NORM[ig], h_rwy) for a in ALPHA_DEG]
+    return (ig, isb, im), out
+
+
+_MODEL_CACHE: dict = {}
 
 
 def _r(x, n=5):
@@ -83,55 +134,56 @@ def _r(x, n=5):
 
 
 def build_polar(dml_path: str) -> None:
-    from flightctl import daveml
+    from multiprocessing import Pool
 
     with open(dml_path, "rb") as fh:
         sha = hashlib.sha256(fh.read()).hexdigest()
-    model = daveml.load(dml_path)
     t0 = time.time()
-    cl = [[[[0.0] * len(ALPHA_DEG) for _ in MACH] for _ in SPEEDBRAKE_DEG] for _ in GEAR_NORM]
-    cd = [[[[0.0] * len(ALPHA_DEG) for _ in MACH] for _ in SPEEDBRAKE_DEG] for _ in GEAR_NORM]
-    dwf = [[[[0.0] * len(ALPHA_DEG) for _ in MACH] for _ in SPEEDBRAKE_DEG] for _ in GEAR_NORM]
-    ok = [[[[0] * len(ALPHA_DEG) for _ in MACH] for _ in SPEEDBRAKE_DEG] for _ in GEAR_NORM]
-    for ig, g in enumerate(GEAR_NORM):
-        for isb, sb in enumerate(SPEEDBRAKE_DEG):
-            for im, m in enumerate(MACH):
-                for ia, a in enumerate(ALPHA_DEG):
-                    l, d, f, t = _trim_point(model, a, m, sb, g, 10000.0)
-                    cl[ig][isb][im][ia] = _r(l)
-                    cd[ig][isb][im][ia] = _r(d)
-                    dwf[ig][isb][im][ia] = _r(f, 4)
-                    ok[ig][isb][im][ia] = int(t)
-    ge_cl = [[[0.0] * len(ALPHA_DEG) for _ in HOB] for _ in SPEEDBRAKE_DEG]
-    ge_cd = [[[0.0] * len(ALPHA_DEG) for _ in HOB] for _ in SPEEDBRAKE_DEG]
-    ge_dwf = [[[0.0] * len(ALPHA_DEG) for _ in HOB] for _ in SPEEDBRAKE_DEG]
-    ge_ok = [[[0] * len(ALPHA_DEG) for _ in HOB] for _ in SPEEDBRAKE_DEG]
-    for isb, sb in enumerate(SPEEDBRAKE_DEG):
-        for ih, hob in enumerate(HOB):
-            for ia, a in enumerate(ALPHA_DEG):
-                l, d, f, t = _trim_point(model, a, 0.3, sb, 1.0, hob * BSPAN_FT)
-                ge_cl[isb][ih][ia] = _r(l)
-                ge_cd[isb][ih][ia] = _r(d)
-                ge_dwf[isb][ih][ia] = _r(f, 4)
-                ge_ok[isb][ih][ia] = int(t)
+    nm = len(MACH)
+    jobs = [(dml_path, ig, isb, im, 10000.0, m) for ig in range(len(GEAR_NORM)) for isb in range(len(SPEEDBRAKE_DEG))
+            for im, m in enumerate(MACH)]
+    jobs += [(dml_path, 1, isb, nm + ih, hob * BSPAN_FT, 0.3) for isb in range(len(SPEEDBRAKE_DEG))
+             for ih, hob in enumerate(HOB)]
+    with Pool(min(os.cpu_count() or 1, 4)) as pool:
+        rows = dict(pool.map(_polar_row, jobs))
+
+    def table(ig, im_list, fn):
+        return [[[fn(p) for p in rows[(ig, isb, im)]] for im in im_list] for isb in range(len(SPEEDBRAKE_DEG))]
+
+    free = list(range(nm))
+    gen = list(range(nm, nm + len(HOB)))
+    cl = [table(ig, free, lambda p: _r(p[0])) for ig in range(len(GEAR_NORM))]
+    cd = [table(ig, free, lambda p: _r(p[1])) for ig in range(len(GEAR_NORM))]
+    de = [table(ig, free, lambda p: _r(p[2], 4)) for ig in range(len(GEAR_NORM))]
+    ok = [table(ig, free, lambda p: int(p[3])) for ig in range(len(GEAR_NORM))]
+    cmnu = [table(ig, free, lambda p: _r(p[4], 4)) for ig in range(len(GEAR_NORM))]
+    amax = [[[_r(_alpha_max(ALPHA_DEG, [p[4] for p in rows[(ig, isb, im)]]), 4) for im in free]
+             for isb in range(len(SPEEDBRAKE_DEG))] for ig in range(len(GEAR_NORM))]
     out = {
         "description": (
-            "HL-20 trimmed polar: CL, CD with the wing flaps (DWFL=DWFR) set for Cm about the CG = 0 "
-            "(CG 0.555 L, MRP 0.54 L: Cm_cg = Cm_mrp + 0.015*(CL cos a + CD sin a)). Speedbrake = both "
-            "lower body flaps (DBFLL=DBFLR), upper body flaps 0, rudder 0, beta 0, body rates 0. "
-            "Free-air tables at H_rwy 10,000 ft; ground-effect table at Mach 0.3, gear down, vs h/b. "
-            "trimmed=0 marks points where the +/-30 deg wing flaps cannot zero Cm (flap at the limit with "
-            "the smallest |Cm|). Generated by tools/derive_guidance.py polar; do not edit."),
+            "HL-20 trimmed polar as flown through NASA's mixer (flightctl.allocation.NasaMixer, body-flap "
+            "pitch gain 1): CL, CD with the virtual elevator (wing flaps, body flaps beyond +/-15 deg) set for "
+            "Cm about the CG = 0 (CG 0.555 L, MRP 0.54 L: Cm_cg = Cm_mrp + 0.015*(CL cos a + CD sin a)). "
+            "Speedbrake SB through the mixer: lower body flaps SB, upper body flaps -SB/3 (SB <= 15) or 10 - SB. "
+            "Rudder 0, beta 0, body rates 0. Free-air tables at H_rwy 10,000 ft; ground-effect table at Mach "
+            "0.3, gear down, vs h/b. trimmed=0 marks points where the +/-30 deg virtual elevator cannot zero Cm "
+            "(values at the limit nearer to trim); alpha_max_trim_deg is the largest alpha trimmable with full "
+            "nose-up elevator (cm_cg_full_nose_up: Cm about the CG with the elevator at -30 deg, from which the "
+            "limit is interpolated in Mach). Generated by tools/derive_guidance.py polar; do not edit."),
         "source": {"file": "HL20_aero.dml", "sha256": sha},
-        "index_order": "[gear][speedbrake][mach][alpha]; ground_effect: [speedbrake][hob][alpha]",
+        "index_order": "[gear][speedbrake][mach][alpha]; alpha_max_trim_deg [gear][speedbrake][mach]; "
+                       "cm_cg_full_nose_up as CL; "
+                       "ground_effect: [speedbrake][hob][alpha]",
         "alpha_deg": ALPHA_DEG,
         "mach": MACH,
         "speedbrake_deg": SPEEDBRAKE_DEG,
         "gear_norm": GEAR_NORM,
-        "CL": cl, "CD": cd, "dwf_trim_deg": dwf, "trimmed": ok,
+        "CL": cl, "CD": cd, "de_trim_deg": de, "trimmed": ok, "alpha_max_trim_deg": amax,
+        "cm_cg_full_nose_up": cmnu,
         "ground_effect": {
             "mach": 0.3, "gear_norm": 1.0, "bspan_ft": BSPAN_FT, "hob": HOB,
-            "CL": ge_cl, "CD": ge_cd, "dwf_trim_deg": ge_dwf, "trimmed": ge_ok,
+            "CL": table(1, gen, lambda p: _r(p[0])), "CD": table(1, gen, lambda p: _r(p[1])),
+            "de_trim_deg": table(1, gen, lambda p: _r(p[2], 4)), "trimmed": table(1, gen, lambda p: int(p[3])),
         },
     }
     os.makedirs(os.path.dirname(POLAR_PATH), exist_ok=True)
@@ -139,13 +191,22 @@ def build_polar(dml_path: str) -> None:
         json.dump(out, fh, separators=(",", ":"))
         fh.write("\n")
     print(f"wrote {POLAR_PATH} ({os.path.getsize(POLAR_PATH)} bytes) in {time.time() - t0:.1f} s")
+    print("== 0. Largest trimmable alpha (full nose-up virtual elevator), gear up, deg ==")
+    print("   SB deg " + " ".join(f"M{m:<5}" for m in MACH))
+    for isb, sb in enumerate(SPEEDBRAKE_DEG):
+        print(f"   {sb:5.0f}  " + " ".join(f"{amax[0][isb][im]:6.1f}" for im in free))
 
 
 # ---------------------------------------------------------------------------------- derive
 # Design choices (inputs of the derivation; each is argued in docs/guidance.md)
 KEAS_OGS_KT = 300.0        # OGS airspeed (Shuttle practice; HL-20 piloted studies flew ~300 KEAS)
-SB_OGS_FRACTION = 1.0 / 3.0  # OGS flown with 1/3 of the speedbrake travel: margin both ways
+SB_OGS_FRACTION = 0.27  # OGS flown with ~1/4 of the speedbrake travel (16 deg): through the mixer the
+#                         speedbrake also raises the upper flaps and is strong (SB 30 -> ~31 deg glide)
 H_OGS_MID_FT = 5000.0       # altitude at which the OGS glide is evaluated
+KEAS_TAEM_NOM_KT = 250.0     # subsonic TAEM nominal glide: 250 KEAS with SB_NOM_TAEM_DEG
+KEAS_TAEM_LDMAX_KT = 215.0   # max-L/D glide (CL ~0.42 at alpha ~12 deg, qbar ~155 psf), speedbrake closed
+KEAS_TAEM_MAXDRAG_KT = 300.0  # maximum-drag line: 300 KEAS, speedbrake 45 deg (60 is not trimmable)
+SB_TAEM_MAXDRAG_DEG = 45.0
 PHI_HAC_DESIGN_DEG = 40.0   # bank on the final HAC radius in still air (limit 60: 20 deg margin)
 KEAS_TD_TARGET_KT = 195.0   # touchdown target (band 170-215, elevator authority needs > 175)
 E_GRID_RTG_FT = [0, 10000, 20000, 30000, 38000, 60000, 90000, 120000, 150000, 180000, 210000,
@@ -192,18 +253,37 @@ def ld_max_table(polar):
     return out
 
 
-def straight_glide(alpha_sup, alpha_sub, sb, e_end, h0=95000.0, mach0=2.7, gamma0=-4.0, dt=0.1):
-    """Wings-level glide from the TAEM interface holding an alpha schedule; stops at E = e_end.
+def straight_glide(keas_sub, sb_sub, e_end, h0=None, mach0=None, gamma0=None, dt=0.1, alpha_margin=1.0):
+    """Wings-level glide from above the TAEM interface to E = e_end.
+
+    Supersonic (Mach > 1) the HL-20 flies at its largest trimmable alpha less alpha_margin with the
+    speedbrake closed (TrimPolar.alpha_max_trim_deg: 5-8 deg; the speedbrake would reduce it) - a
+    dive at L/D < 1 until the air is dense enough; subsonic it holds keas_sub (load factor from the
+    EAS error and its rate, no zoom) with the speedbrake at sb_sub.
     Returns lists (s_ft, h_ft, E_ft, qbar_psf, mach, keas)."""
-    atm, gl, _ = _setup()
+    atm, gl, pr = _setup()
     from flightctl.state import GuidanceCommand
+    # start above the interface (Mach 2.5, 88,000 ft) so that the lines extend beyond it: the guidance
+    # compares energies at ranges longer than the nominal one (HAC side choice, dispersions)
+    h0 = 88000.0 if h0 is None else h0
+    mach0 = 2.5 if mach0 is None else mach0
+    gamma0 = -6.0 if gamma0 is None else gamma0
     g = gl.Glider(gl.GliderParams(dt_s=dt))
     st = g.reset(x_rwy_ft=0.0, h_rwy_ft=h0, mach=mach0, gamma_deg=gamma0)
-    c = GuidanceCommand(speedbrake_cmd_deg=sb)
+    c = GuidanceCommand()
     out = ([], [], [], [], [], [])
+    k_prev = st.keas_kt
     while True:
-        a_t = alpha_sup(st.mach) if st.mach > 0.95 else alpha_sub
-        c.nz_cmd_g = min(max(st.nz_g + 0.05 * (a_t - st.alpha_deg), 0.3), 2.0)
+        kd = (st.keas_kt - k_prev) / dt
+        k_prev = st.keas_kt
+        if st.mach > 1.0:
+            a_t = g.polar.alpha_max_trim_deg(st.mach, 0.0, 0.0) - alpha_margin
+            c.speedbrake_cmd_deg = 0.0
+            c.nz_cmd_g = min(max(st.nz_g + 0.05 * (a_t - st.alpha_deg), 0.0), 2.5)
+        else:
+            c.speedbrake_cmd_deg = sb_sub
+            nz_eq = math.cos(math.radians(st.gamma_deg))
+            c.nz_cmd_g = min(max(nz_eq + 0.02 * (st.keas_kt - keas_sub) + 0.15 * kd, 0.3), 2.0)
         e = st.h_rwy_ft + st.vtas_fps ** 2 / (2 * G)
         for lst, v in zip(out, (st.x_rwy_ft, st.h_rwy_ft, e, st.qbar_psf, st.mach, st.keas_kt)):
             lst.append(v)
@@ -227,6 +307,16 @@ def derive(plots: bool = True) -> None:
     atm, gl, pr = _setup()
     polar = gl.TrimPolar()
     res = {}
+    print("== 0. Supersonic pitch-trim limit: C_N at (largest trimmable alpha - 1 deg), SB 0, gear up ==")
+    mach_tab = (1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.8, 2.0, 2.2, 2.5, 3.0)
+    cn_tab = []
+    for m in mach_tab:
+        a = min(polar.alpha_max_trim_deg(m, 0.0, 0.0), 25.0) - 1.0
+        cl, cd = polar.coefficients(a, m, 0.0, 0.0, 1e4)
+        cn_tab.append(round(cl * math.cos(math.radians(a)) + cd * math.sin(math.radians(a)), 4))
+        print(f"  Mach {m:4.2f}: alpha {a:5.1f} deg, C_N {cn_tab[-1]:.4f}, L/D {cl / cd:4.2f}")
+    res["MACH_CN_MAX"] = mach_tab
+    res["CN_MAX_TRIM"] = tuple(cn_tab)
     print("== 1. Maximum trimmed L/D, gear up, SB 0, free air ==")
     ldt = ld_max_table(polar)
     for m, ld, a in ldt:
@@ -253,9 +343,9 @@ def derive(plots: bool = True) -> None:
     # 5. TAEM energy lines from straight glides (nominal / full drag / max L/D)
     e_exit = h_exit + v_exit ** 2 / (2 * G)
     lines = {
-        "nominal": straight_glide(lambda m: 10.0, 6.0, pr.SB_NOM_TAEM_DEG, e_exit),
-        "max drag": straight_glide(lambda m: 8.0, 4.5, 60.0, e_exit),
-        "max L/D": straight_glide(lambda m: 15.0 if m < 1.6 else 17.0, 12.0, 0.0, e_exit),
+        "nominal": straight_glide(KEAS_TAEM_NOM_KT, pr.SB_NOM_TAEM_DEG, e_exit),
+        "max drag": straight_glide(KEAS_TAEM_MAXDRAG_KT, SB_TAEM_MAXDRAG_DEG, e_exit),
+        "max L/D": straight_glide(KEAS_TAEM_LDMAX_KT, 0.0, e_exit),
     }
     x_exit = -pr.X_HAC_EXIT_FT
 
@@ -281,13 +371,13 @@ def derive(plots: bool = True) -> None:
     k = 0.1
     for _ in range(20):
         num = den = 0.0
-        for th in range(0, 361, 10):
+        for th in range(0, 271, 10):  # fit over 0-270 deg: larger turns start in the supersonic dive
             v = _interp_list(rn_, vt_, x_exit + hac_arc_ft(th, rf, k))
             r_needed = max(v * v / (G * math.tan(math.radians(PHI_HAC_DESIGN_DEG))), rf)
             num += (r_needed - rf) * th * th
             den += th ** 4
         k = num / den
-    k = round(k, 3)
+    k = round(min(k, 0.2), 3)
     print(f"== 4. HAC: exit at x {pr.X_HAC_EXIT_FT:.0f} ft, h {h_exit:.0f} ft, TAS {v_exit:.0f} ft/s at "
           f"{KEAS_OGS_KT:.0f} KEAS; bank {PHI_HAC_DESIGN_DEG:.0f} deg -> Rf = {rf:.0f} ft; nominal TAS along "
           f"the spiral -> k = {k} ft/deg^2 (R(180) = {rf + k * 180**2:.0f} ft, R(360) = {rf + k * 360**2:.0f} ft)")

@@ -90,6 +90,7 @@ K_PHI_PF_Y = 0.04
 K_PHI_PF_YDOT = 0.4
 
 SB_NOM_TAEM_DEG = 20.0
+MACH_SB_CLOSED = 1.05  # speedbrake closed above: through the mixer it costs pitch trim (alpha max 5 -> 3 deg at Mach 2, SB 15)
 SB_MAX_DEG = 60.0
 K_SB_E = 0.002  # deg per ft of energy error
 KI_SB_E = 0.00002  # deg per ft*s
@@ -99,23 +100,25 @@ STURN_MIN_RTG_FT = 120000.0
 STURN_EXIT_FRACTION = 0.3
 STURN_MAX_HEADING_DEG = 80.0
 
-# Nominal TAEM interface (docs/guidance.md section 6): 32 nmi from the threshold, on the left of the
+# Nominal TAEM interface (docs/guidance.md section 6): 22 nmi from the threshold, on the left of the
 # extended centreline ahead of the runway (bearing measured from the approach axis -x toward +y),
 # flying opposite to the landing direction: a ~180 deg turn on a left HAC.
-NOMINAL_TAEM_INTERFACE = dict(range_nmi=32.0, bearing_deg=-150.0, x_rwy_ft=168386.0, y_rwy_ft=-97218.0,
+NOMINAL_TAEM_INTERFACE = dict(range_nmi=22.0, bearing_deg=-150.0, x_rwy_ft=115765.0, y_rwy_ft=-66837.0,
                               h_rwy_ft=80000.0, psi_rwy_deg=180.0, mach=2.2, gamma_deg=-6.0)
 
 # BEGIN GENERATED (tools/derive_guidance.py derive) -------------------------------------
-GAMMA_OGS_DEG = 20.5
+MACH_CN_MAX = (1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.8, 2.0, 2.2, 2.5, 3.0)
+CN_MAX_TRIM = (0.8126, 0.5534, 0.5313, 0.3782, 0.2874, 0.202, 0.1271, 0.1159, 0.1003, 0.1148, 0.1491, 0.2593)
+GAMMA_OGS_DEG = 20.0
 HAC_RF_FT = 13500.0
-HAC_K_FTPDEG2 = 0.175
+HAC_K_FTPDEG2 = 0.068
 RTG_FT = (0.0, 10000.0, 20000.0, 30000.0, 38000.0, 60000.0, 90000.0, 120000.0, 150000.0, 180000.0, 210000.0, 240000.0, 270000.0, 300000.0, 330000.0, 360000.0, 390000.0, 420000.0)
-E_NOM_FT = (3984, 5449, 9678, 13980, 17483, 25281, 35624, 47633, 60884, 71656, 86367, 110428, 137204, 160275, 178145, 192147, 204050, 205497)
-E_STURN_DELTA_FT = (0, 0, 0, 0, 0, 6958, 19777, 22713, 30852, 49974, 62947, 62947, 62947, 62947, 62947, 62947, 62947, 62947)
-H_REF_FT = (0, 1309, 5047, 8786, 11777, 18850, 27300, 35748, 47734, 57199, 60666, 64116, 70683, 78586, 85863, 91396, 94760, 95000)
-SB_FINAL_DEG = 15.0
+E_NOM_FT = (3984, 5410, 9525, 13710, 17115, 24230, 34316, 44425, 69039, 112004, 142113, 161497, 175306, 181845, 181845, 181845, 181845, 181845)
+E_STURN_DELTA_FT = (0, 0, 0, 0, 0, 15671, 35804, 68454, 73637, 73637, 73637, 73637, 73637, 73637, 73637, 73637, 73637, 73637)
+H_REF_FT = (0, 1274, 4914, 8553, 11465, 18996, 27445, 35699, 40881, 56217, 69347, 79294, 85841, 88000, 88000, 88000, 88000, 88000)
+SB_FINAL_DEG = 0.0
 KEAS_REF_H_FT = (5.0, 10.0, 20.0, 40.0, 80.0, 150.0, 300.0, 600.0, 1000.0, 1500.0, 2000.0, 2500.0)
-KEAS_REF_KT = (191.3, 198.0, 208.5, 222.7, 239.3, 269.5, 284.5, 294.8, 300.4, 300.2, 300.2, 300.3)
+KEAS_REF_KT = (187.5, 194.8, 205.7, 220.1, 237.0, 267.9, 283.5, 294.5, 300.5, 300.0, 300.0, 299.9)
 # END GENERATED ----------------------------------------------------------------------
 
 
@@ -127,6 +130,14 @@ def _interp(xs, ys, x):
     i = bisect.bisect_right(xs, x) - 1
     sl = (ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i])
     return ys[i] + sl * (x - xs[i]), sl
+
+
+def nz_max_trim_g(mach: float, qbar_psf: float) -> float:
+    """Largest normal load factor the HL-20 can trim at this Mach and dynamic pressure (speedbrake
+    closed, 1 deg alpha margin); only binding supersonic (alpha limited to 5-8 deg)."""
+    if mach <= MACH_CN_MAX[0]:
+        return 99.0
+    return qbar_psf * S_REF_FT2 * _interp(MACH_CN_MAX, CN_MAX_TRIM, mach)[0] / WEIGHT_LB
 
 
 def energy_nominal_ft(rtg_ft: float) -> float:

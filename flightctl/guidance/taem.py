@@ -156,8 +156,16 @@ class TaemGuidance:
         q = s.qbar_psf
         qdot = (q - self.q_prev) / dt if (dt > 0.0 and self.q_prev is not None) else 0.0
         self.q_prev = q
+        gam = math.radians(s.gamma_deg)
+        cphi = max(math.cos(math.radians(s.phi_deg)), 0.3)
+        nz_eq = math.cos(gam) / cphi
         upper = min(pr.DNZ_MAX_TAEM_G, pr.K_QBAR_LIM * (q - pr.QBAR_MIN_PSF) + pr.K_QBAR_RATE * min(qdot, 0.0))
         lower = max(-pr.DNZ_MAX_TAEM_G, pr.K_QBAR_LIM * (q - pr.QBAR_MAX_PSF))
+        # Supersonic the trimmable alpha (5-8 deg) caps the load factor the vehicle can pull
+        # (profiles.nz_max_trim_g).  The command is deliberately NOT capped there: measured in JSBSim,
+        # a command just inside the cap makes the SMC pitch loop limit-cycle (elevator +/-30 deg,
+        # alpha -5..+16 deg) at 450-510 psf, while a command beyond it parks the elevator at its
+        # nose-up stop and the vehicle flies a steady maximum-alpha dive.
         if lower > upper:
             lower = upper
         dnz = _clamp(dnz, lower, upper)
@@ -167,14 +175,14 @@ class TaemGuidance:
         else:
             dnz = 0.0
         self.dnz = dnz
-        gam = math.radians(s.gamma_deg)
-        cphi = max(math.cos(math.radians(s.phi_deg)), 0.3)
-        nz = _clamp(math.cos(gam) / cphi + dnz, pr.NZ_MIN_G, pr.NZ_MAX_G)
+        nz = _clamp(nz_eq + dnz, pr.NZ_MIN_G, pr.NZ_MAX_G)
 
         # -------------------------------------------------------------- speedbrake
         de = energy - pr.energy_nominal_ft(rtg)
         self.e_err_ft = de
-        if self.phase == PH_STURN:
+        if s.mach > pr.MACH_SB_CLOSED:
+            sb = 0.0  # supersonic: the speedbrake would cost the pitch trim the dive needs
+        elif self.phase == PH_STURN:
             sb = pr.SB_MAX_DEG
         else:
             sb_p = pr.SB_NOM_TAEM_DEG + pr.K_SB_E * de
