@@ -9,7 +9,8 @@ slope continuous from the OGS through the preflare circle to the IGS) is tracked
   dnz = vx^2 h''(x)/g + K_HDOT (dh/dx vx - hdot) + K_H (h_ref - h) + K_I int(h_ref - h)
 about the equilibrium cos(gamma)/cos(phi), limited to +/-DNZ_MAX_AL_G and rate limited.  Below the
 flare height the sink law hdot_ref = -(s_td + (h - h_td)/tau) takes over (its time derivative is the
-feed-forward).  Speedbrake: on the OGS it holds KEAS_OGS (proportional + integral on the EAS
+feed-forward) with proportional + integral feedback on the sink-rate error (the integral removes the
+steady load-factor shortfall an autopilot shows while the vehicle decelerates in the flare).  Speedbrake: on the OGS it holds KEAS_OGS (proportional + integral on the EAS
 error); from the preflare on it follows the nominal deceleration keas_ref(h) about SB_FINAL_DEG,
 capped at SB_MAX_LANDING_DEG (trim limit at high alpha).  Gear down below H_GEAR_FT.
 Lateral: phi = -K_Y (y + T_Y ydot), limited to PHI_MAX_AL_DEG (PHI_MAX_FLARE_DEG in the flare).
@@ -48,9 +49,11 @@ class AutolandGuidance:
         self.t_prev = None
         self.dnz = 0.0
         self.h_int = 0.0
+        self.hd_int = 0.0
         self.sb_int = 0.0
         self.sb_cmd = pr.SB_NOM_OGS_DEG
         self.gear_down = False
+        self.nz_hold = None
         self.h_ref_ft = 0.0
         self.hdot_ref_fps = 0.0
 
@@ -78,11 +81,19 @@ class AutolandGuidance:
         if self.phase == PH_ROLLOUT:
             self.dnz = 0.0
             return 1.0, 0.0, 0.0, self.gear_down, self.phase
+        if self.phase == PH_FLARE and h - g.h_td_ft < pr.H_FLARE_HOLD_FT and self.nz_hold is not None:
+            # last feet (ground effect): hold the load factor; no feedback on the gear-height motion
+            self.h_ref_ft, self.hdot_ref_fps = h, g.flare_hdot_ref_fps(h)
+            nz = self.nz_hold
+            return nz, self._lateral(s, h), self._speedbrake(s, h, dt), self.gear_down, self.phase
         if self.phase == PH_FLARE:
             hdot_ref = g.flare_hdot_ref_fps(h)
             h_ref = h
             ff = -s.hdot_fps / g.tau_flare_s / G
-            dnz = ff + pr.K_HDOT_FLARE * (hdot_ref - s.hdot_fps)
+            e_hd = hdot_ref - s.hdot_fps
+            if dt > 0.0:
+                self.hd_int = _clamp(self.hd_int + e_hd * dt, -pr.HDOT_INT_MAX_FT, pr.HDOT_INT_MAX_FT)
+            dnz = ff + pr.K_HDOT_FLARE * e_hd + pr.KI_HDOT_FLARE * self.hd_int
         else:
             hdot_ref = dhdx * vx
             ff = vx * vx * d2hdx2 / G
@@ -94,7 +105,10 @@ class AutolandGuidance:
         upper = pr.DNZ_MAX_AL_G
         if self.phase == PH_OGS:  # airspeed protection on the steep glideslope
             upper = min(upper, max(pr.K_KEAS_MIN_AL * (s.keas_kt - pr.KEAS_MIN_AL_KT), -0.5))
-        dnz = _clamp(dnz, -pr.DNZ_MAX_AL_G, upper)
+        lower = -pr.DNZ_MAX_AL_G
+        if self.phase == PH_FLARE:  # never push over near the ground (balloons in gusts are ridden out)
+            lower = -pr.DNZ_MAX_FLARE_DOWN_G
+        dnz = _clamp(dnz, lower, upper)
         if dt > 0.0:
             lim = pr.DNZ_RATE_AL_GPS * dt
             dnz = _clamp(dnz, self.dnz - lim, self.dnz + lim)
@@ -102,14 +116,16 @@ class AutolandGuidance:
         gam = math.radians(s.gamma_deg)
         cphi = max(math.cos(math.radians(s.phi_deg)), 0.5)
         nz = _clamp(math.cos(gam) / cphi + dnz, pr.NZ_MIN_G, pr.NZ_MAX_G)
+        self.nz_hold = nz
+        return nz, self._lateral(s, h), self._speedbrake(s, h, dt), self.gear_down, self.phase
 
-        # ----------------------------------------------------------------- lateral
+    def _lateral(self, s, h):
         phi = -pr.K_Y_AL * (s.y_rwy_ft + pr.T_Y_AL_S * s.vy_rwy_fps)
         lim = pr.PHI_MAX_FLARE_DEG if self.phase == PH_FLARE else (
             pr.PHI_MAX_AL_HIGH_DEG if h > pr.H_PHI_LIMIT_FT else pr.PHI_MAX_AL_DEG)
-        phi = _clamp(phi, -lim, lim)
+        return _clamp(phi, -lim, lim)
 
-        # -------------------------------------------------------------- speedbrake
+    def _speedbrake(self, s, h, dt):
         if self.phase == PH_OGS:
             err = s.keas_kt - pr.KEAS_OGS_KT
             target_base = pr.SB_NOM_OGS_DEG
@@ -130,4 +146,4 @@ class AutolandGuidance:
             lim = pr.SB_RATE_DPS * dt
             sb = _clamp(sb, self.sb_cmd - lim, self.sb_cmd + lim)
         self.sb_cmd = sb
-        return nz, phi, sb, self.gear_down, self.phase
+        return sb
