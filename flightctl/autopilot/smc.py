@@ -82,26 +82,32 @@ class SmcConfigError(ValueError):
 @dataclass(frozen=True)
 class SmcConfig:
     # sliding-surface gains, 1/s (8.49, 8.59)
-    k_nz: float = 1.0
-    k_phi: float = 0.8
-    k_p: float = 4.0
-    k_q: float = 4.0
-    k_r: float = 3.0
+    k_nz: float = 0.7
+    k_phi: float = 0.7
+    k_p: float = 2.5
+    k_q: float = 2.0
+    k_r: float = 1.5
     # bounds on the derivative of each lumped disturbance (super-twisting gains 1.5 sqrt(L), 1.1 L)
-    l_nz: float = 2.0  # g/s^2
+    l_nz: float = 5.0  # g/s^2
     l_phi: float = 1.0  # rad/s^2
     l_p: float = 5.0  # rad/s^3
-    l_q: float = 3.0
+    l_q: float = 10.0
     l_r: float = 2.0
     # time constants of the estimate filters, s (condition (c))
-    tau_nz: float = 0.5
-    tau_phi: float = 0.5
-    tau_p: float = 0.3
-    tau_q: float = 0.3
-    tau_r: float = 0.3
+    tau_nz: float = 1.0
+    tau_phi: float = 1.0
+    tau_p: float = 0.4
+    tau_q: float = 0.4
+    tau_r: float = 0.4
     # virtual rate command limits
     p_c_max_dps: float = 20.0
     q_c_max_dps: float = 15.0
+    # angle-of-attack protection on the pitch-rate command (not in the seed): below alpha_min or
+    # above alpha_max the virtual pitch-rate command may only move alpha back, at k_alpha per s
+    alpha_min_deg: float = -1.0
+    alpha_max_deg: float = 24.0
+    k_alpha: float = 1.0
+    alpha_lead_s: float = 1.0  # protection acts on alpha predicted this far ahead (alpha + lead * q)
     rate_hz: float = 60.0
     # onboard actuator model of eq. 8.43 (first-order lag tau, plus the rate limit), used for
     # the angular acceleration the surfaces actually deliver in the observers' known rate
@@ -259,6 +265,12 @@ class SmcAutopilot:
         pmax, qmax = c.p_c_max_dps * DEG, c.q_c_max_dps * DEG
         p_c = _clamp(p_c, -pmax, pmax)
         q_c = _clamp(q_c, -qmax, qmax)
+        # alpha protection: alpha_dot ~ q, so bound q_c by the rate that returns alpha inside
+        alpha_pred = s.alpha_deg + c.alpha_lead_s * s.q_rps / DEG
+        if alpha_pred < c.alpha_min_deg:
+            q_c = max(q_c, c.k_alpha * (c.alpha_min_deg - alpha_pred) * DEG)
+        elif alpha_pred > c.alpha_max_deg:
+            q_c = min(q_c, -c.k_alpha * (alpha_pred - c.alpha_max_deg) * DEG)
         self.p_c, self.q_c = p_c, q_c
         # known parts held over the next interval (8.51)
         self.ch_nz.lam = b_p * s.p_rps + b_q * s.q_rps
