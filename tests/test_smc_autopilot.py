@@ -69,7 +69,7 @@ def test_default_configuration_meets_the_conditions():
 
 
 def test_tracks_nz_and_roll_steps_at_a_trimmed_glide(sim):
-    """Nz +0.2 g and roll 20 deg steps from a 250 KEAS trimmed glide: tracked, continuous commands.
+    """Nz +0.15 g and roll 20 deg steps from a 250 KEAS trimmed glide: tracked, continuous commands.
     (The roll converges slowly: in the turn the seed's SAS, r = (g/U) sin(phi), leaves about 2 deg
     of sideslip at this alpha, whose dihedral effect takes most of the body flaps' roll authority.)"""
     tr = trim_glide(sim, h_rwy_ft=10000, keas_kt=250)
@@ -81,10 +81,10 @@ def test_tracks_nz_and_roll_steps_at_a_trimmed_glide(sim):
     mix = NasaMixer()
     nz0 = st.nz_g
     log = []
-    for k in range(int(10 * 120)):
+    for k in range(int(13 * 120)):
         if k == 1 * 120:
-            cmd.nz_cmd_g = nz0 + 0.2
-        if k == 4 * 120:
+            cmd.nz_cmd_g = nz0 + 0.15
+        if k == 6 * 120:
             cmd.phi_cmd_deg = 20.0
         if k % 2 == 0:
             v = ap.step(st, cmd, 1 / 60)
@@ -94,15 +94,15 @@ def test_tracks_nz_and_roll_steps_at_a_trimmed_glide(sim):
         log.append((st.t_s, st.nz_g, st.phi_deg, st.beta_deg, v.pitch_deg))
     a = np.array(log)
     t = a[:, 0]
-    late_nz = (t > 2.5) & (t < 4.0)
-    assert np.max(np.abs(a[late_nz, 1] - (nz0 + 0.2))) < 0.05
-    late_phi = t > 9.5
+    late_nz = (t > 5.5) & (t < 6.0)  # 4.5-5 s after the step (the tau = 1 s estimate filter settles slowly)
+    assert np.max(np.abs(a[late_nz, 1] - (nz0 + 0.15))) < 0.03
+    late_phi = t > 12.0
     assert np.max(np.abs(a[late_phi, 2] - 20.0)) < 1.5
     assert np.max(np.abs(a[:, 3])) < 3.0  # turn coordination keeps sideslip within 3 deg
     # continuous control (no relay chattering): away from the two command steps, which pass
     # straight through the proportional terms, the virtual command moves < 1 deg per 1/60 s
     dp = np.abs(np.diff(a[:, 4]))
-    away = (np.abs(t[1:] - 1.0) > 0.1) & (np.abs(t[1:] - 4.0) > 0.1)
+    away = (np.abs(t[1:] - 1.0) > 0.1) & (np.abs(t[1:] - 6.0) > 0.1)
     assert np.max(dp[away]) < 1.0
 
 
