@@ -65,7 +65,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ..effectiveness import EffectivenessModel
+from ..effectiveness import EffectivenessModel, solve3
 from ..smc import SuperTwistingSMDO
 from ..state import GuidanceCommand, VehicleState
 from .base import VirtualCommand
@@ -109,6 +109,9 @@ class SmcConfig:
     k_alpha: float = 1.0
     alpha_lead_s: float = 1.0  # protection acts on alpha predicted this far ahead (alpha + lead * q)
     rate_hz: float = 60.0
+    # the onboard model (effectiveness per unit qbar, C_Nalpha, B_A's inverse) is looked up at
+    # this rate and scaled by the current dynamic pressure every step
+    schedule_hz: float = 10.0
     # onboard actuator model of eq. 8.43 (first-order lag tau, plus the rate limit), used for
     # the angular acceleration the surfaces actually deliver in the observers' known rate
     actuator_tau_s: float = 0.05
@@ -200,11 +203,24 @@ class SmcAutopilot:
         self.b_q = 0.0
         self.r_sas = 0.0
         self.act = [0.0, 0.0, 0.0]  # modelled virtual deflections (pitch, roll, yaw), deg
+        self._sched_every = max(1, int(round(self.cfg.rate_hz / self.cfg.schedule_hz)))
+        self._sched_left = None
 
     # ------------------------------------------------------------- helpers
+    def _schedule(self, s: VehicleState, sb_deg: float) -> None:
+        """Look the onboard model up at the current condition (per unit qbar)."""
+        m = self.model
+        self._cna = m.cn_alpha_per_rad(s.mach, s.alpha_deg, sb_deg)
+        b1 = m.virtual_b(s.mach, s.alpha_deg, sb_deg, 1.0)  # rows pdot,qdot,rdot; cols roll,pitch,yaw
+        self._b1 = b1
+        # B_A per unit qbar: the columns of the (regularised, still linear) inverse; rows roll,pitch,yaw
+        cols = (solve3(b1, 1.0, 0.0, 0.0), solve3(b1, 0.0, 1.0, 0.0), solve3(b1, 0.0, 0.0, 1.0))
+        self._binv1 = tuple(tuple(cols[j][i] for j in range(3)) for i in range(3))
+        self._sched_left = self._sched_every
+
     def _outer_matrix(self, s: VehicleState, sb_deg: float) -> tuple[float, float, float, float]:
         c = self.cfg
-        cna = self.model.cn_alpha_per_rad(s.mach, s.alpha_deg, sb_deg)
+        cna = self._cna if self._sched_left is not None else self.model.cn_alpha_per_rad(s.mach, s.alpha_deg, sb_deg)
         b_q = max(s.qbar_psf, 1.0) * c.area_ft2 * cna / c.weight_lb
         b_p = -b_q * math.tan(s.beta_deg * DEG) * math.cos(s.alpha_deg * DEG)
         th, ph = s.theta_deg * DEG, s.phi_deg * DEG
@@ -215,6 +231,7 @@ class SmcAutopilot:
         so that the first command reproduces the current virtual deflection (zero here:
         the loop's allocator starts from its own trim), i.e. the observers absorb trim."""
         sb = cmd.speedbrake_cmd_deg
+        self._schedule(s, sb)
         b_p, b_q, c21, c22 = self._outer_matrix(s, sb)
         self.b_q = b_q
         # outer: choose d0 so that the first [p_c, q_c] equals the current [p, q]
@@ -248,6 +265,9 @@ class SmcAutopilot:
     def step(self, s: VehicleState, cmd: GuidanceCommand, dt_s: float) -> VirtualCommand:
         c = self.cfg
         sb = cmd.speedbrake_cmd_deg
+        self._sched_left -= 1
+        if self._sched_left <= 0:
+            self._schedule(s, sb)
         # ---------------------------------------------------------- outer loop
         b_p, b_q, c21, c22 = self._outer_matrix(s, sb)
         self.b_q = b_q
@@ -295,7 +315,10 @@ class SmcAutopilot:
         self.L_c, self.M_c, self.N_c = L_c, M_c, N_c
         # ---------------------------------------------------------- B_A (8.47)
         qbar = max(s.qbar_psf, 1.0)
-        pitch, roll, yaw = self.model.virtual_commands(s.mach, s.alpha_deg, sb, qbar, L_c, M_c, N_c)
+        bi = self._binv1
+        roll = (bi[0][0] * L_c + bi[0][1] * M_c + bi[0][2] * N_c) / qbar
+        pitch = (bi[1][0] * L_c + bi[1][1] * M_c + bi[1][2] * N_c) / qbar
+        yaw = (bi[2][0] * L_c + bi[2][1] * M_c + bi[2][2] * N_c) / qbar
         lim = VIRTUAL_LIMIT_DEG
         pitch, roll, yaw = _clamp(pitch, -lim, lim), _clamp(roll, -lim, lim), _clamp(yaw, -lim, lim)
         # angular accelerations the surfaces deliver over the next interval, by the onboard
@@ -309,10 +332,10 @@ class SmcAutopilot:
             step = _clamp(a * (target - act[i]), -rmax, rmax)
             act[i] += step
         pa, ra, ya = act
-        b = self.model.virtual_b(s.mach, s.alpha_deg, sb, qbar)
-        self.ch_p.lam = cp + b[0][0] * ra + b[0][1] * pa + b[0][2] * ya
-        self.ch_q.lam = cq + b[1][0] * ra + b[1][1] * pa + b[1][2] * ya
-        self.ch_r.lam = cr + b[2][0] * ra + b[2][1] * pa + b[2][2] * ya
+        b = self._b1
+        self.ch_p.lam = cp + qbar * (b[0][0] * ra + b[0][1] * pa + b[0][2] * ya)
+        self.ch_q.lam = cq + qbar * (b[1][0] * ra + b[1][1] * pa + b[1][2] * ya)
+        self.ch_r.lam = cr + qbar * (b[2][0] * ra + b[2][1] * pa + b[2][2] * ya)
         o = self.out
         o.pitch_deg, o.roll_deg, o.yaw_deg, o.speedbrake_deg = pitch, roll, yaw, sb
         return o
