@@ -54,6 +54,7 @@ class AutolandGuidance:
         self.sb_cmd = pr.SB_NOM_OGS_DEG
         self.gear_down = False
         self.nz_hold = None
+        self.holding = False
         self.h_ref_ft = 0.0
         self.hdot_ref_fps = 0.0
 
@@ -81,8 +82,12 @@ class AutolandGuidance:
         if self.phase == PH_ROLLOUT:
             self.dnz = 0.0
             return 1.0, 0.0, 0.0, self.gear_down, self.phase
-        if self.phase == PH_FLARE and h - g.h_td_ft < pr.H_FLARE_HOLD_FT and self.nz_hold is not None:
-            # last feet (ground effect): hold the load factor; no feedback on the gear-height motion
+        if self.phase == PH_FLARE and (self.holding or h - g.h_td_ft < pr.H_FLARE_HOLD_FT) and self.nz_hold is not None:
+            # last feet (ground effect): hold the load factor (latched, at most NZ_FLARE_HOLD_MAX_G so
+            # the vehicle cannot balloon); no feedback on the gear-height motion
+            if not self.holding:
+                self.holding = True
+                self.nz_hold = min(self.nz_hold, pr.NZ_FLARE_HOLD_MAX_G)
             self.h_ref_ft, self.hdot_ref_fps = h, g.flare_hdot_ref_fps(h)
             nz = self.nz_hold
             return nz, self._lateral(s, h), self._speedbrake(s, h, dt), self.gear_down, self.phase

@@ -46,6 +46,7 @@ K_HDOT_FLARE = 0.05
 KI_HDOT_FLARE = 0.05  # g per ft (integral of the flare sink-rate error)
 HDOT_INT_MAX_FT = 6.0
 DNZ_MAX_FLARE_DOWN_G = 0.15  # largest push-over in the flare
+NZ_FLARE_HOLD_MAX_G = 1.05
 H_FLARE_HOLD_FT = 8.0  # below this height above touchdown (CG 14.7 ft, in ground effect) the flare holds its last load factor
 DNZ_MAX_AL_G = 1.0
 DNZ_RATE_AL_GPS = 0.5
@@ -67,6 +68,8 @@ K_SB_KEAS_FINAL = 1.0
 
 # ------------------------------------------------------------------------------- TAEM
 X_HAC_EXIT_FT = -38000.0
+X_HAC_EXIT_MEP_FT = -28000.0  # minimum entry point: HAC exit moved 10,000 ft closer when energy is low
+E_MEP_FT = 6000.0  # energy deficit (below E_nom) in acquisition that selects the minimum entry point
 HAC_CAPTURE_FACTOR = 1.1
 PREFINAL_TURN_DEG = 5.0
 
@@ -94,6 +97,7 @@ K_PHI_PF_Y = 0.04
 K_PHI_PF_YDOT = 0.4
 
 SB_NOM_TAEM_DEG = 20.0
+NZ_TRIM_CAP_MARGIN_G = 0.0  # > 0: cap the supersonic command this far below the trim limit (0: no cap)
 MACH_SB_CLOSED = 1.05  # speedbrake closed above: through the mixer it costs pitch trim (alpha max 5 -> 3 deg at Mach 2, SB 15)
 SB_MAX_DEG = 60.0
 K_SB_E = 0.002  # deg per ft of energy error

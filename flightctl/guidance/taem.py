@@ -34,7 +34,8 @@ def _clamp(v, lo, hi):
 class TaemGuidance:
     def __init__(self, x_hac_exit_ft: float | None = None, rf_ft: float | None = None,
                  k_ftpdeg2: float | None = None, side: int | None = None):
-        self.x_exit = pr.X_HAC_EXIT_FT if x_hac_exit_ft is None else x_hac_exit_ft
+        self.x_exit_nom = pr.X_HAC_EXIT_FT if x_hac_exit_ft is None else x_hac_exit_ft
+        self.x_exit = self.x_exit_nom
         self.rf = pr.HAC_RF_FT if rf_ft is None else rf_ft
         self.k = pr.HAC_K_FTPDEG2 if k_ftpdeg2 is None else k_ftpdeg2
         self.forced_side = side
@@ -42,6 +43,8 @@ class TaemGuidance:
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
+        self.x_exit = self.x_exit_nom
+        self.mep = False
         self.side = self.forced_side or 0
         self.phase = PH_ACQ
         self.turn_deg = 0.0
@@ -98,6 +101,17 @@ class TaemGuidance:
             self.turn_deg = tan.turn_deg
             e_nom = pr.energy_nominal_ft(rtg)
             de = energy - e_nom
+            if (self.phase == PH_ACQ and not self.mep and s.mach < pr.MACH_SB_CLOSED and de < -pr.E_MEP_FT
+                    and pr.X_HAC_EXIT_MEP_FT > self.x_exit):
+                # low energy (judged subsonic, after the uncontrollable supersonic dive): minimum entry
+                # point - the HAC moves toward the runway, shortening the track
+                self.mep = True
+                self.x_exit = pr.X_HAC_EXIT_MEP_FT
+                xc, yc = self.center
+                rtg, tan = self.predicted_rtg(x, y, side)
+                self.rtg_ft = rtg
+                self.turn_deg = tan.turn_deg
+                de = energy - pr.energy_nominal_ft(rtg)
             herr = geo.wrap180(tan.psi_t_deg - track)
             d_c = math.hypot(x - xc, y - yc)
             if self.phase == PH_ACQ:
@@ -166,6 +180,8 @@ class TaemGuidance:
         # a command just inside the cap makes the SMC pitch loop limit-cycle (elevator +/-30 deg,
         # alpha -5..+16 deg) at 450-510 psf, while a command beyond it parks the elevator at its
         # nose-up stop and the vehicle flies a steady maximum-alpha dive.
+        if pr.NZ_TRIM_CAP_MARGIN_G > 0.0:
+            upper = min(upper, pr.nz_max_trim_g(s.mach, q) - pr.NZ_TRIM_CAP_MARGIN_G - nz_eq)
         if lower > upper:
             lower = upper
         dnz = _clamp(dnz, lower, upper)
