@@ -1,0 +1,86 @@
+"""Closed-loop flights through the real loop: every shipped scenario, the gust and shear models at
+the vehicle, and the bench command's output."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from flightctl.autopilot.pid import PidAutopilot
+from flightctl.autopilot.smc import SmcAutopilot
+from flightctl.loop import fly
+from flightctl.runway import RUNWAYS
+from flightctl.scenario import apply_overrides, list_scenarios, load_scenario
+from flightctl.wind import log_law_wind_fps
+
+SCENARIOS = [name for name, _ in list_scenarios()]
+AUTOPILOTS = {"pid": PidAutopilot, "smc": SmcAutopilot}
+
+
+def _sc(name, *sets):
+    return apply_overrides(load_scenario(name, known_runways=RUNWAYS), list(sets), known_runways=RUNWAYS)
+
+
+@pytest.mark.parametrize("controller", sorted(AUTOPILOTS))
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_every_shipped_scenario_flies_with_floating_point_errors_raised(name, controller):
+    # shortened to 4 s; a timed event is moved to 3.9 s so that it starts inside the short flight
+    # (the seed's 25 deg imposed at Mach 2.2 pitches the HL-20 past -15 deg of alpha within 1 s)
+    sets = [f"events.{i}.t_start_s=3.9" for i, ev in enumerate(load_scenario(name).events)
+            if getattr(ev, "t_start_s", None) is not None]
+    with np.errstate(all="raise"):
+        r = fly(_sc(name, *sets, "sim.t_max_s=4.0"), AUTOPILOTS[controller]())
+    assert r.status == "timeout", (name, controller, r.summary["reason"])
+    assert len(r) == int(4.0 * 120) + 1
+    for col in ("h_rwy_ft", "alpha_deg", "nz_g", "phi_deg", "left_wing_flap_pos_deg"):
+        assert np.all(np.isfinite(r[col])), (name, col)
+    if name == "seed-gust":  # the imposed angle shows in the time series from the gust's start
+        on = r["alpha_imposed_active"] > 0.5
+        assert np.all(on[r["t_s"] >= 3.9]) and not np.any(on[r["t_s"] < 3.9 - 1e-9])
+        assert np.all(r["alpha_imposed_deg"][on] == 25.0)
+
+
+def test_cosine_gust_matches_its_closed_form_at_the_vehicle():
+    """MIL-F-8785C 1-cosine gust v = vm/2 (1 - cos(pi t / T)), T = dm / V at the trigger: JSBSim's total
+    wind at the vehicle (down component, updraft negative) follows it (calm air otherwise)."""
+    r = fly(_sc("cosine-vertical", "events.0.t_start_s=1.0", "sim.t_max_s=6.0"), SmcAutopilot())
+    t, wd = r["t_s"], r["wind_down_fps"]
+    k0 = int(np.argmax(t >= 1.0))
+    T = 800.0 / r["vtas_fps"][k0 - 1]
+    tau = t - 1.0
+    up = (tau > 0) & (tau < T)
+    closed = 15.0 * (1.0 - np.cos(np.pi * tau[up] / T))
+    # the loop writes the gust before JSBSim's step: the wind JSBSim reports after step k is v(t_k)
+    assert np.max(np.abs(-wd[up][1:] - closed[:-1])) < 0.05
+    assert -wd.min() == pytest.approx(30.0, abs=0.3)  # the peak vm (sampled at 120 Hz; T is short supersonic)
+    assert np.all(np.abs(wd[tau > 2 * T + 0.05]) < 1e-9)
+    kinds = [e["kind"] for e in r.events]
+    assert "gust_start" in kinds and "gust_end" in kinds
+
+
+def test_log_law_shear_at_the_vehicle():
+    """Terminal-phase log law u(h) = W20 ln(h/z0)/ln(20/z0), z0 = 0.15 ft, driven each step."""
+    sets = ["initial.x_rwy_ft=-9000.0", "initial.y_rwy_ft=0.0", "initial.h_rwy_ft=1000.0", "initial.psi_rwy_deg=0.0",
+            "initial.keas_kt=250.0", "initial.gamma_deg=-8.0", "sim.t_max_s=4.0"]
+    r = fly(_sc("windshear", *sets), SmcAutopilot())
+    speed = np.hypot(r["wind_north_fps"], r["wind_east_fps"])
+    w20 = 20.0 * 6076.11548556 / 3600.0
+    h_prev = np.concatenate([[r["h_rwy_ft"][0]], r["h_rwy_ft"][:-1]])
+    expected = np.array([log_law_wind_fps(h, w20, 0.15) for h in np.minimum(h_prev, 1000.0)])
+    assert np.max(np.abs(speed[1:] - expected[1:])) < 0.05
+    assert r["h_rwy_ft"][-1] < 1000.0 - 50  # it did descend through the shear
+
+
+def test_bench_command_prints_its_fields():
+    out = subprocess.run([sys.executable, "-m", "flightctl.cli", "bench", "--seconds", "1.0", "--repeat", "1", "--json"],
+                         capture_output=True, text=True, check=True).stdout
+    b = json.loads(out)
+    assert set(b["cases"]) == {"floor", "pid", "smc", "smc+rrd"}
+    for c in b["cases"].values():
+        assert {"us_per_step", "real_time_factor", "peak_rss_mb", "ratio_to_floor", "steps"} <= set(c)
+        assert c["steps"] == 120 and c["us_per_step"] > 0 and c["peak_rss_mb"] > 0
+    assert b["cases"]["floor"]["ratio_to_floor"] == 1.0
+    assert "rerun_overhead" in b and b["targets"]["smc_ratio_max"] == 2.0
