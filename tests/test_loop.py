@@ -74,7 +74,9 @@ def test_recorder_columns_and_units(run, tmp_path):
         assert name in result.columns, name
     # units: degrees per second from rad/s, feet from the runway frame
     assert result["h_rwy_ft"][0] == pytest.approx(80000.0, abs=1.0)
-    assert result["x_rwy_ft"][0] == pytest.approx(168386.0, abs=1.0)
+    from flightctl.guidance.profiles import NOMINAL_TAEM_INTERFACE as ti
+
+    assert result["x_rwy_ft"][0] == pytest.approx(ti["x_rwy_ft"], abs=1.0)
     assert result["mach"][0] == pytest.approx(2.2, abs=1e-6)
     q = np.gradient(result["theta_deg"], result["t_s"])
     wings_level = np.abs(result["phi_deg"]) < 1
