@@ -55,6 +55,7 @@ class AutolandGuidance:
         self.gear_down = False
         self.nz_hold = None
         self.holding = False
+        self.hold_done = False
         self.h_ref_ft = 0.0
         self.hdot_ref_fps = 0.0
 
@@ -82,9 +83,13 @@ class AutolandGuidance:
         if self.phase == PH_ROLLOUT:
             self.dnz = 0.0
             return 1.0, 0.0, 0.0, self.gear_down, self.phase
-        if self.phase == PH_FLARE and (self.holding or h - g.h_td_ft < pr.H_FLARE_HOLD_FT) and self.nz_hold is not None:
-            # last feet (ground effect): hold the load factor (latched, at most NZ_FLARE_HOLD_MAX_G so
-            # the vehicle cannot balloon); no feedback on the gear-height motion
+        if self.holding and (s.hdot_fps > pr.HDOT_HOLD_RELEASE_FPS or h - g.h_td_ft > pr.H_FLARE_HOLD_FT + 5.0):
+            self.holding = False  # a balloon (or a hold entered in a pull-out): back to the sink law
+            self.hold_done = True
+        if (self.phase == PH_FLARE and not self.hold_done and self.nz_hold is not None
+                and (self.holding or (h - g.h_td_ft < pr.H_FLARE_HOLD_FT and s.hdot_fps < 0.0))):
+            # last feet (ground effect): hold the load factor (at most NZ_FLARE_HOLD_MAX_G); no feedback
+            # on the gear-height motion; released for good if the vehicle climbs
             if not self.holding:
                 self.holding = True
                 self.nz_hold = min(self.nz_hold, pr.NZ_FLARE_HOLD_MAX_G)
@@ -101,7 +106,8 @@ class AutolandGuidance:
             dnz = ff + pr.K_HDOT_FLARE * e_hd + pr.KI_HDOT_FLARE * self.hd_int
         else:
             hdot_ref = dhdx * vx
-            ff = vx * vx * d2hdx2 / G
+            # curvature feed-forward taken FF_LEAD_S ahead: the autopilot's load-factor lag
+            ff = vx * vx * g.reference(x + vx * pr.FF_LEAD_S)[2] / G
             herr = h_ref - h
             if dt > 0.0:
                 self.h_int = _clamp(self.h_int + herr * dt, -pr.H_INT_MAX_FT_S, pr.H_INT_MAX_FT_S)
