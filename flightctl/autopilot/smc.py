@@ -105,7 +105,7 @@ class SmcConfig:
     # angle-of-attack protection on the pitch-rate command (not in the seed): below alpha_min or
     # above alpha_max the virtual pitch-rate command may only move alpha back, at k_alpha per s
     alpha_min_deg: float = -1.0
-    alpha_max_deg: float = 24.0
+    alpha_max_deg: float = 30.0  # above NASA's 26 deg subsonic limiter: never acts in a normal flare (15-22 deg)
     k_alpha: float = 1.0
     alpha_lead_s: float = 1.0  # protection acts on alpha predicted this far ahead (alpha + lead * q)
     rate_hz: float = 60.0
