@@ -49,6 +49,8 @@ def _scenario(name: str, seconds: float | None, overrides: list[str]):
 def _case(kind: str, scenario_name: str, seconds, overrides, controller_for_floor: str, queue) -> None:
     """Runs in a child process; puts a dict on the queue."""
     try:
+        import scipy.optimize  # noqa: F401  (one-time imports are not part of a flight's cost)
+
         from .loop import fly
 
         sc = _scenario(scenario_name, seconds, overrides)
@@ -77,15 +79,18 @@ def _case(kind: str, scenario_name: str, seconds, overrides, controller_for_floo
             rrd = None
             streamer = None
             if kind == "smc+rrd":
+                import rerun  # noqa: F401  (the SDK's one-time import, ~0.5 s, is not streaming cost)
+
                 from . import viz_rerun
                 from .guidance import PHASE_NAMES
                 from .runway import get_runway
 
                 rrd = os.path.join(tempfile.mkdtemp(prefix="flightctl-bench-"), "bench.rrd")
-                streamer = viz_rerun.LiveStreamer("save", rrd, name="smc", phase_names=PHASE_NAMES,
-                                                  runway=get_runway(sc.runway.id))
             ap = _make_autopilot("pid" if kind == "pid" else "smc")
             t0 = time.perf_counter()
+            if rrd is not None:
+                streamer = viz_rerun.LiveStreamer("save", rrd, name="smc", phase_names=PHASE_NAMES,
+                                                  runway=get_runway(sc.runway.id))
             res = fly(sc, ap, streamer=streamer)
             if streamer is not None:
                 streamer.close(res)

@@ -126,7 +126,7 @@ def cmd_fly(args) -> int:
     from .loop import FlightConfig
 
     result = fly(scenario, autopilot, config=FlightConfig(allocator=args.allocator), streamer=stream,
-                 stream_every=getattr(args, "rerun_every", 50))
+                 stream_every=getattr(args, "rerun_every", 240))
     result.save(out)
     if stream is not None:
         stream.close(result)

@@ -101,7 +101,7 @@ def initial_condition(sim: Simulation, scenario) -> InitialCondition:
 
 
 def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, streamer=None, progress=None,
-        stream_every: int = 50) -> RunResult:
+        stream_every: int = 240) -> RunResult:
     """Fly ``scenario`` with ``autopilot``; returns the run result (never raises on a
     crash or divergence: the status says what happened and the data are kept)."""
     from .guidance import PHASE_NAMES, Guidance

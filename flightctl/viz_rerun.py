@@ -554,7 +554,7 @@ class LiveStreamer:
     holds the reason) and every later call is a no-op, so the flight and its results go on.
 
     Cost: ``push`` copies the slice into a queue; queued rows go out as one ``send_columns``
-    per column when ``send_interval_s`` (default 0.25 s) of wall time has passed or
+    per column when ``send_interval_s`` (default 1 s) of wall time has passed or
     ``max_buffer_rows`` rows are queued, followed by a flush (so a dead sink is detected
     within one send). Each send costs ~6 ms of fixed overhead (about 50 entities) plus
     3-7 us per row; ``push_wall_s`` accumulates the wall time spent in push, ``sends`` counts
@@ -577,7 +577,7 @@ class LiveStreamer:
         trail_rate_hz: float = 1.0,
         trail_every_s: float = 2.0,
         flush_timeout_s: float = 2.0,
-        send_interval_s: float = 0.25,
+        send_interval_s: float = 1.0,
         max_buffer_rows: int = 20000,
         warn: Callable[[str], None] | None = None,
         application_id: str = APPLICATION_ID,
@@ -715,7 +715,10 @@ class LiveStreamer:
         self._t_last = float(t[-1])
         self.rows_pushed += len(t)
         self.sends += 1
-        rec.flush(timeout_sec=self.flush_timeout_s)
+        if self.sink != "save":
+            # a network sink is flushed so that a dead viewer is detected now; a file sink is
+            # left to the SDK's background batcher and flushed once, in close()
+            rec.flush(timeout_sec=self.flush_timeout_s)
         self._t_sent_wall = time.perf_counter()
 
     def _log_trail(self, static: bool, t_s: float | None = None) -> None:
@@ -860,15 +863,15 @@ def add_rerun_args(parser) -> None:
     grp.add_argument("--rerun-save", metavar="FILE.rrd", default=None, help="write the stream to an .rrd file")
     grp.add_argument("--rerun-serve", metavar="PORT", nargs="?", type=int, const=9876, default=None,
                      help="serve the stream over gRPC from this process (default port 9876); view with rerun --connect")
-    parser.add_argument("--rerun-every", metavar="N", type=int, default=50,
-                        help="push to Rerun every N physics steps (default 50)")
+    parser.add_argument("--rerun-every", metavar="N", type=int, default=240,
+                        help="push to Rerun every N physics steps (default 240: 2 s of flight)")
 
 
 def open_stream(args, *, name: str | None = None, phase_names: Sequence[str] = (), runway: Runway | None = None,
                 warn: Callable[[str], None] | None = None) -> LiveStreamer | None:
     """A LiveStreamer for the parsed ``add_rerun_args`` options, or None when none is given.
     Never raises for sink problems (the streamer warns and disables itself)."""
-    every = getattr(args, "rerun_every", 50)
+    every = getattr(args, "rerun_every", 240)
     if every is not None and every < 1:
         raise ValueError(f"--rerun-every = {every} is out of range [1, inf)")
     if getattr(args, "rerun", False):
