@@ -181,6 +181,7 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
                 mixer.set_condition(meas.mach, meas.alpha_deg, meas.qbar_psf)
             alloc = mixer.allocate(vcmd.pitch_deg, vcmd.roll_deg, vcmd.yaw_deg, vcmd.speedbrake_deg)
             cmds = alloc.commands_deg
+            autopilot.telemetry(ctl_vals)  # internals change only when the autopilot steps
         # 4. commands and atmosphere to JSBSim
         sim.set_surface_commands(cmds)
         sim.set_gear(gcmd.gear_down)
@@ -214,7 +215,6 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
             alpha_active_prev = alpha_active
         # 5. physics, events, record
         if k % cfg.record_every == 0:
-            autopilot.telemetry(ctl_vals)
             pos = sim.surface_positions()
             buf[row] = (
                 t, gcmd.phase, truth.x_rwy_ft, truth.y_rwy_ft, truth.h_rwy_ft, truth.vx_rwy_fps, truth.vy_rwy_fps,

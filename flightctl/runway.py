@@ -113,6 +113,35 @@ class RunwayFrame:
             u += (h_rwy_ft + self.runway.elevation_ft) - hh
         return lat, lon, h_rwy_ft + self.runway.elevation_ft
 
+    def state(self, lat_deg: float, lon_deg: float, h_sl_ft: float, v_north_fps: float, v_east_fps: float,
+              v_down_fps: float) -> tuple[float, float, float, float, float, float]:
+        """(x_rwy_ft, y_rwy_ft, vx_rwy_fps, vy_rwy_fps, hdot_fps, convergence_deg) in one pass:
+        :meth:`position` and :meth:`velocity` sharing their trigonometry (the loop's hot path)."""
+        slat, clat = math.sin(lat_deg * DEG), math.cos(lat_deg * DEG)
+        slon, clon = math.sin(lon_deg * DEG), math.cos(lon_deg * DEG)
+        n_rad = WGS84_A_FT / math.sqrt(1.0 - WGS84_E2 * slat * slat)
+        o = self._origin
+        dx = (n_rad + h_sl_ft) * clat * clon - o[0]
+        dy = (n_rad + h_sl_ft) * clat * slon - o[1]
+        dz = (n_rad * (1.0 - WGS84_E2) + h_sl_ft) * slat - o[2]
+        ex, ey, _ = self._east
+        nx, ny, nz = self._north
+        e = ex * dx + ey * dy
+        n = nx * dx + ny * dy + nz * dz
+        ch, sh = self._ch, self._sh
+        x, y = n * ch + e * sh, -n * sh + e * ch
+        # local NED unit vectors at the vehicle, in ECEF
+        nox, noy, noz = -slat * clon, -slat * slon, clat
+        eox, eoy = -slon, clon
+        upx, upy, upz = clat * clon, clat * slon, slat
+        vx_e = v_north_fps * nox + v_east_fps * eox - v_down_fps * upx
+        vy_e = v_north_fps * noy + v_east_fps * eoy - v_down_fps * upy
+        vz_e = v_north_fps * noz - v_down_fps * upz
+        ve = ex * vx_e + ey * vy_e
+        vn = nx * vx_e + ny * vy_e + nz * vz_e
+        conv = math.atan2(ex * nox + ey * noy, nx * nox + ny * noy + nz * noz) / DEG
+        return x, y, vn * ch + ve * sh, -vn * sh + ve * ch, -v_down_fps, conv
+
     def velocity(self, lat_deg: float, lon_deg: float, v_north_fps: float, v_east_fps: float, v_down_fps: float):
         """Ground velocity (local NED at the vehicle) to runway axes (vx, vy, hdot), and the
         convergence angle (deg) between north at the vehicle and north at the threshold."""

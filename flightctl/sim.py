@@ -351,9 +351,7 @@ class Simulation:
     def read_state(self, st: VehicleState) -> VehicleState:
         """Fill ``st`` in place from JSBSim (frames and units: flightctl.state)."""
         g = self._get
-        lat, lon, h_sl = g["lat"](), g["lon"](), g["h_sl"]()
-        x, y, _ = self.frame.position(lat, lon, h_sl)
-        vx, vy, hdot, conv = self.frame.velocity(lat, lon, g["v_north"](), g["v_east"](), g["v_down"]())
+        x, y, vx, vy, hdot, conv = self.frame.state(g["lat"](), g["lon"](), g["h_sl"](), g["v_north"](), g["v_east"](), g["v_down"]())
         st.t_s = self.t_s
         st.x_rwy_ft = x
         st.y_rwy_ft = y

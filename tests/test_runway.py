@@ -44,3 +44,11 @@ def test_unknown_runway_is_a_clear_error():
 
 def test_wrap():
     assert wrap_deg(190.0) == -170.0 and wrap_deg(-180.0) == 180.0 and wrap_deg(360.0) == 0.0
+
+
+def test_state_equals_position_and_velocity():
+    frame = RunwayFrame(get_runway("KSC15"))
+    lat, lon, h = frame.geodetic(-120000.0, 45000.0, 30000.0)
+    x, y, _ = frame.position(lat, lon, h)
+    vx, vy, hdot, conv = frame.velocity(lat, lon, 300.0, -200.0, 40.0)
+    assert frame.state(lat, lon, h, 300.0, -200.0, 40.0) == pytest.approx((x, y, vx, vy, hdot, conv), rel=1e-12, abs=1e-9)
