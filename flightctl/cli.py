@@ -158,6 +158,21 @@ def cmd_compare(args) -> int:
     for (sc, ctl), msg in sorted(mres.errors.items()):
         print(f"{sc} / {ctl}: error: {msg}")
     print(f"report: {paths.html} ({paths.markdown}, {paths.csv}, {paths.json})")
+    if args.rerun or args.rerun_save:
+        # the gust cases of the matrix, both controllers overlaid, from the runs just flown
+        from .results import RunResult
+        from .viz_rerun import replay
+
+        gust = [d for d in mres.run_dirs.values()
+                if any(e.get("kind") == "gust_start" for e in RunResult.load(d).events)]
+        if not gust:
+            print("rerun: no gust case in this matrix")
+        else:
+            try:
+                replay(sorted(gust), save=args.rerun_save, spawn=args.rerun and not args.rerun_save)
+                print(f"rerun: {len(gust)} gust runs {'saved to ' + args.rerun_save if args.rerun_save else 'sent to a viewer'}")
+            except Exception as exc:  # the report and the runs are already written
+                print(f"flightctl: warning: rerun: {exc}; the report and the runs are kept", file=sys.stderr)
     return 0 if mres.all_landed else 1
 
 
@@ -180,6 +195,8 @@ def _add_report_parsers(sub) -> None:
     c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override in every scenario")
     c.add_argument("--jobs", type=int, default=1, help="parallel flight processes (default 1)")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
+    c.add_argument("--rerun", action="store_true", help="show the gust cases in a Rerun viewer after flying")
+    c.add_argument("--rerun-save", metavar="FILE.rrd", default=None, help="write the gust cases to a Rerun recording")
     c.set_defaults(func=cmd_compare)
     r = sub.add_parser("report", help="rebuild the comparison report from saved run directories (no flying)")
     r.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
