@@ -89,9 +89,15 @@ PROPERTY_CATALOG: dict[str, tuple[str, str, str]] = {
     "theta": ("attitude/theta-deg", "deg", "pitch Euler angle"),
     "psi": ("attitude/psi-deg", "deg", "true heading Euler angle"),
     "gamma": ("flight-path/gamma-deg", "deg", "flight-path angle"),
-    "p": ("velocities/p-aero-rad_sec", "rad/s", "body roll rate relative to the air mass"),
-    "q": ("velocities/q-aero-rad_sec", "rad/s", "body pitch rate relative to the air mass"),
-    "r": ("velocities/r-aero-rad_sec", "rad/s", "body yaw rate relative to the air mass"),
+    # Body rates as gyros measure them (relative to the Earth; its 0.004 deg/s rotation neglected).
+    # The aerodynamics use the air-relative rates velocities/{p,q,r}-aero-rad_sec, which include
+    # JSBSim's turbulence rotation field and are not what a vehicle can sense.
+    "p": ("velocities/p-rad_sec", "rad/s", "body roll rate (gyro)"),
+    "q": ("velocities/q-rad_sec", "rad/s", "body pitch rate (gyro)"),
+    "r": ("velocities/r-rad_sec", "rad/s", "body yaw rate (gyro)"),
+    "p_aero": ("velocities/p-aero-rad_sec", "rad/s", "body roll rate relative to the air mass"),
+    "q_aero": ("velocities/q-aero-rad_sec", "rad/s", "body pitch rate relative to the air mass"),
+    "r_aero": ("velocities/r-aero-rad_sec", "rad/s", "body yaw rate relative to the air mass"),
     "fbz": ("forces/fbz-total-lbs", "lbf", "total body-z force without gravity (aero + ground)"),
     "fby": ("forces/fby-total-lbs", "lbf", "total body-y force without gravity"),
     "mass": ("inertia/mass-slugs", "slug", "vehicle mass"),

@@ -13,8 +13,10 @@ Runway frame (origin at the runway threshold, on the runway surface):
             (-180, 180]: 0 flying along the runway, positive to the right.
 
 Body frame: x forward, y right, z down (NASA and JSBSim convention).
-  p_rps, q_rps, r_rps  body angular rates relative to the air mass, rad/s,
-            right-hand rule about x, y, z.
+  p_rps, q_rps, r_rps  body angular rates as gyros measure them (relative to the
+            Earth; its 0.004 deg/s rotation neglected), rad/s, right-hand rule about x, y, z.
+            (NASA's aerodynamics use the air-relative rates, which in turbulence include
+            the gust rotation field; see flightctl.sim.PROPERTY_CATALOG.)
   phi_deg, theta_deg, psi_deg   3-2-1 Euler angles from the local NED frame;
             psi_deg is the true heading.
   alpha_deg, beta_deg   aerodynamic angles (beta positive with wind from the right).
