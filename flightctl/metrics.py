@@ -33,16 +33,10 @@ TRACKING_CHANNELS: dict[str, tuple[str, str, str]] = {
     "r": ("r_dps", "r_cmd_dps", "deg/s"),
 }
 
-SURFACE_LIMITS_DEG: dict[str, tuple[float, float]] = {
-    "left_wing_flap": (-30.0, 30.0),
-    "right_wing_flap": (-30.0, 30.0),
-    "left_upper_body_flap": (-60.0, 0.0),
-    "right_upper_body_flap": (-60.0, 0.0),
-    "left_lower_body_flap": (0.0, 60.0),
-    "right_lower_body_flap": (0.0, 60.0),
-    "rudder": (-30.0, 30.0),
-}
-SURFACES = tuple(SURFACE_LIMITS_DEG)
+from .allocation import LIMITS_DEG as _LIMITS  # noqa: E402  (NASA's limits, defined once)
+from .allocation import SURFACE_ORDER as SURFACES  # noqa: E402
+
+SURFACE_LIMITS_DEG: dict[str, tuple[float, float]] = dict(zip(SURFACES, _LIMITS))
 from .allocation import SURFACE_RATE_LIMIT_DPS as RATE_LIMIT_DPS  # noqa: E402  (30 deg/s, the aircraft's)
 RATE_SAT_FRACTION = 0.98
 """An interval is rate-saturated when |rate| >= 0.98 * limit."""

@@ -25,26 +25,13 @@ from . import AIRCRAFT_DIR
 from .runway import DEG, Runway, RunwayFrame, get_runway, wrap_deg
 from .state import VehicleState
 
-SURFACES = (
-    "left_wing_flap",
-    "right_wing_flap",
-    "left_upper_body_flap",
-    "right_upper_body_flap",
-    "left_lower_body_flap",
-    "right_lower_body_flap",
-    "rudder",
-)
-# NASA position limits, deg (reference README; flaps + trailing edge down, rudder + trailing edge left)
-SURFACE_LIMITS_DEG = {
-    "left_wing_flap": (-30.0, 30.0),
-    "right_wing_flap": (-30.0, 30.0),
-    "left_upper_body_flap": (-60.0, 0.0),
-    "right_upper_body_flap": (-60.0, 0.0),
-    "left_lower_body_flap": (0.0, 60.0),
-    "right_lower_body_flap": (0.0, 60.0),
-    "rudder": (-30.0, 30.0),
-}
-from .allocation import SURFACE_RATE_LIMIT_DPS  # noqa: E402  (every surface; see tools/gen_hl20.py)
+# The seven surfaces and NASA's position limits, deg (flaps + trailing edge down, rudder + trailing
+# edge left), and the actuators' rate limit: defined once, in flightctl.allocation.
+from .allocation import LIMITS_DEG as _LIMITS  # noqa: E402
+from .allocation import SURFACE_ORDER as SURFACES  # noqa: E402
+from .allocation import SURFACE_RATE_LIMIT_DPS  # noqa: E402
+
+SURFACE_LIMITS_DEG = dict(zip(SURFACES, _LIMITS))
 GEAR_TRANSIT_S = 4.0
 MAIN_GEAR_UNITS = (1, 2)
 NOSE_GEAR_UNIT = 0

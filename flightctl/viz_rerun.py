@@ -60,15 +60,7 @@ APPLICATION_ID = "flightctl"
 DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 SINKS = ("spawn", "connect", "save", "serve")
 
-SURFACES = (
-    "left_wing_flap",
-    "right_wing_flap",
-    "left_upper_body_flap",
-    "right_upper_body_flap",
-    "left_lower_body_flap",
-    "right_lower_body_flap",
-    "rudder",
-)
+from .allocation import SURFACE_ORDER as SURFACES  # noqa: E402  (the seven surfaces, defined once)
 
 # group -> columns, in plotting order (commanded first). Columns not listed: see column_group().
 _GROUPS: dict[str, tuple[str, ...]] = {

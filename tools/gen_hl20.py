@@ -32,6 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from flightctl import daveml  # noqa: E402
+from flightctl.allocation import LIMITS_DEG, SURFACE_ORDER, SURFACE_RATE_LIMIT_DPS  # noqa: E402
 
 DEFAULT_DML = ROOT.parent / "shared" / "reference" / "hl20" / "HL20_aero.dml"
 DEFAULT_README = ROOT.parent / "shared" / "reference" / "hl20" / "README.md"
@@ -71,15 +72,14 @@ INPUT_PROPERTIES = {
 # every surface, the seed's Remark 8.5 value for its elevons and rudders (NASA's real-time
 # simulation is transcribed with 20 deg/s, not cross-checked).
 ACTUATOR_LAG_RPS = 40.0
+# (property stem, DAVE-ML symbol, min deg, max deg, rate limit deg/s): the limits are the project's
+# one definition in flightctl.allocation (NASA's position limits; the rate limit above).
+_DML_SYMBOL = {"left_wing_flap": "DWFL", "right_wing_flap": "DWFR", "left_upper_body_flap": "DBFUL",
+               "right_upper_body_flap": "DBFUR", "left_lower_body_flap": "DBFLL",
+               "right_lower_body_flap": "DBFLR", "rudder": "DRUD"}
 SURFACES = [
-    # (property stem, DAVE-ML symbol, min deg, max deg, rate limit deg/s)
-    ("left-wing-flap", "DWFL", -30.0, 30.0, 30.0),
-    ("right-wing-flap", "DWFR", -30.0, 30.0, 30.0),
-    ("left-upper-body-flap", "DBFUL", -60.0, 0.0, 30.0),
-    ("right-upper-body-flap", "DBFUR", -60.0, 0.0, 30.0),
-    ("left-lower-body-flap", "DBFLL", 0.0, 60.0, 30.0),
-    ("right-lower-body-flap", "DBFLR", 0.0, 60.0, 30.0),
-    ("rudder", "DRUD", -30.0, 30.0, 30.0),
+    (name.replace("_", "-"), _DML_SYMBOL[name], lo, hi, SURFACE_RATE_LIMIT_DPS)
+    for name, (lo, hi) in zip(SURFACE_ORDER, LIMITS_DEG)
 ]
 GEAR_TRANSIT_S = 4.0  # retracted to down and locked
 
