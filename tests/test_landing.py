@@ -13,13 +13,13 @@ from flightctl.scenario import load_scenario
 # seed 1). Behaviour-preserving changes (speed-ups, refactoring) must reproduce it to round-off;
 # a deliberate change of the flight updates these numbers in the same commit.
 NOMINAL_SMC_TOUCHDOWN = {
-    "t_s": 304.09166666666664,
-    "sink_rate_fps": 2.2581615341865984,
-    "keas_kt": 177.1696684180751,
-    "x_rwy_ft": 2745.1204412595494,
-    "y_rwy_ft": -10.69644919072698,
-    "phi_deg": 2.8024705750952683,
-    "beta_deg": 0.9258342490069021,
+    "t_s": 304.1166666666667,
+    "sink_rate_fps": 2.539268932652192,
+    "keas_kt": 177.23280918986666,
+    "x_rwy_ft": 2752.4323845202152,
+    "y_rwy_ft": -10.914023325994094,
+    "phi_deg": 3.057267538003908,
+    "beta_deg": 0.6892811836842674,
 }
 
 
@@ -45,3 +45,14 @@ def test_flights_are_deterministic(nominal_smc):
     again = fly(load_scenario("nominal"), SmcAutopilot())
     for col in ("h_rwy_ft", "nz_g", "rudder_cmd_deg", "wind_down_fps"):
         assert np.array_equal(again[col], nominal_smc[col]), col
+
+
+def test_smc_seed_gust_survives_and_lands_within_every_limit():
+    """The seed's severe case: 25 deg of angle of attack imposed for 3 s at 185 s."""
+    r = fly(load_scenario("seed-gust"), SmcAutopilot())
+    on = r["alpha_imposed_active"] > 0.5
+    t_on = r["t_s"][on]
+    assert t_on[0] == pytest.approx(185.0, abs=1 / 120) and t_on[-1] == pytest.approx(188.0 - 1 / 120, abs=1 / 120)
+    assert r.status == "landed", r.summary["reason"]
+    check = touchdown_check(r.summary["touchdown"])
+    assert check["all_pass"], {k: v for k, v in check["checks"].items() if not v["pass"]}

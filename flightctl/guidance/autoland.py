@@ -94,7 +94,10 @@ class AutolandGuidance:
                 self.holding = True
                 self.nz_hold = min(self.nz_hold, pr.NZ_FLARE_HOLD_MAX_G)
             self.h_ref_ft, self.hdot_ref_fps = h, g.flare_hdot_ref_fps(h)
-            nz = self.nz_hold
+            # a gentle sink-rate correction on top of the held load factor (only ever upward, capped),
+            # so that a downdraft in the last feet does not turn into a hard touchdown
+            dn = pr.K_HDOT_HOLD * (self.hdot_ref_fps - s.hdot_fps)
+            nz = self.nz_hold + _clamp(dn, 0.0, pr.DNZ_HOLD_MAX_G)
             return nz, self._lateral(s, h), self._speedbrake(s, h, dt), self.gear_down, self.phase
         if self.phase == PH_FLARE:
             hdot_ref = g.flare_hdot_ref_fps(h)
