@@ -14,7 +14,7 @@ import pytest
 
 from flightctl.allocation import NasaMixer
 from flightctl.autopilot.base import VirtualCommand
-from flightctl.autopilot.pid import GAIN_KEYS, PidAutopilot, load_schedule
+from flightctl.autopilot.pid import GAIN_KEYS, PidAutopilot, load_schedule, roll_effectiveness_factor
 from flightctl.sim import Simulation
 from flightctl.state import GuidanceCommand, VehicleState
 from flightctl.trim import trim_glide
@@ -59,6 +59,23 @@ def test_gains_between_and_outside_design_points_follow_the_rule():
     lo, hi = sch.gains(0.05, qref), sch.gains(3.0, qref)
     for k in GAIN_KEYS:
         assert lo[k] == pytest.approx(hat[k][0]) and hi[k] == pytest.approx(hat[k][-1])
+
+
+def test_roll_effectiveness_factor_matches_the_mixer():
+    """Closed form 1 + min(1, R/5) with R = SB/3 (SB <= 15) or SB - 10, and the mixer itself:
+    a small roll command's summed body-flap differential doubles once the speedbrake is open."""
+    assert roll_effectiveness_factor(0.0) == 1.0
+    assert roll_effectiveness_factor(7.5) == pytest.approx(1.5)
+    assert roll_effectiveness_factor(15.0) == pytest.approx(2.0)
+    assert roll_effectiveness_factor(40.0) == pytest.approx(2.0)
+    mixer = NasaMixer()
+
+    def differential(sb, da):
+        c = mixer.allocate(0.0, da, 0.0, sb).commands_deg
+        return (c[2] - c[3]) + (c[4] - c[5])  # left minus right, upper and lower flaps
+
+    base = differential(0.0, 2.0)
+    assert differential(30.0, 2.0) / base == pytest.approx(roll_effectiveness_factor(30.0))
 
 
 def test_interface():
@@ -113,6 +130,29 @@ def test_anti_windup_integrator_bounded_and_at_the_back_calculation_equilibrium(
     for _ in range(3000):
         v = ap.step(st, cmd, 0.02)
     assert v.roll_deg == 30.0 and abs(ap.i_roll) <= 30.0 and abs(v.yaw_deg) <= 30.0
+
+
+def test_bank_integrator_pauses_while_the_command_ramps_then_integrates_kphii_e():
+    """Conditional integration: dI/dt = 0 while the 10 deg/s rate limit is active, Kphii e after."""
+    ap = PidAutopilot()
+    st = _trim_state()
+    cmd = GuidanceCommand(nz_cmd_g=st.nz_g)
+    ap.reset(st, cmd, pitch_trim_deg=4.0)
+    cmd.phi_cmd_deg = 2.0  # 0.2 s of ramp at 10 deg/s; small enough not to saturate
+    dt = 0.02
+    ap.step(st, cmd, dt)
+    for _ in range(8):  # still ramping: phi_f < 2 deg - one step
+        i0 = ap.i_roll
+        ap.step(st, cmd, dt)
+        assert ap.ramping and ap.i_roll == i0
+    for _ in range(5):
+        ap.step(st, cmd, dt)
+    assert not ap.ramping and ap.phi_f == pytest.approx(2.0)
+    g = dict(zip(GAIN_KEYS, ap.g))
+    i0 = ap.i_roll
+    v = ap.step(st, cmd, dt)
+    assert abs(v.roll_deg) < 30.0
+    assert ap.i_roll - i0 == pytest.approx(g["kphii"] * math.radians(2.0) * dt, rel=1e-9)
 
 
 def test_bumpless_reset_first_output_is_the_trim_and_command_steps_are_rate_limited():

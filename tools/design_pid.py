@@ -45,7 +45,7 @@ sys.path.insert(0, str(ROOT))
 
 from flightctl.allocation import SURFACE_ORDER, NasaMixer  # noqa: E402
 from flightctl.sim import G0_FPS2, InitialCondition, Simulation  # noqa: E402
-from flightctl.trim import trim_glide  # noqa: E402
+from flightctl.trim import TrimResult, trim_glide  # noqa: E402
 
 GAINS_JSON = ROOT / "flightctl" / "data" / "pid_gains.json"
 DESIGN_MD = ROOT / "docs" / "pid_design.md"
@@ -58,6 +58,11 @@ DESIGN_POINTS = (
     ("300KEAS/10kft", dict(h_rwy_ft=10000.0, keas_kt=300.0)),
     ("250KEAS/3kft", dict(h_rwy_ft=3000.0, keas_kt=250.0)),
     ("200KEAS/300ft gear", dict(h_rwy_ft=300.0, keas_kt=200.0, gear_down=True)),
+    # Supersonic, where no steady glide exists (the elevator runs out before lift balances
+    # weight): pitch-trimmed, not steady, points ("quasi-trim": zero pitching moment at a
+    # virtual elevator of -20 deg, which leaves authority both ways; flight path -10 deg).
+    ("M1.6/65kft qtrim", dict(h_rwy_ft=65000.0, mach=1.6, pitch_deg=-20.0, gamma_deg=-10.0)),
+    ("M2.2/80kft qtrim", dict(h_rwy_ft=80000.0, mach=2.2, pitch_deg=-20.0, gamma_deg=-10.0)),
 )
 QBAR_REF_PSF = 200.0  # gains are stored normalised: K_hat = K * qbar / QBAR_REF_PSF
 QBAR_CLAMP_PSF = (50.0, 600.0)
@@ -66,6 +71,13 @@ DELAY_S = 0.02
 GM_REQ_DB, PM_REQ_DEG = 6.0, 45.0
 GM_TARGET_DB, PM_TARGET_DEG = 8.0, 55.0
 VIRTUAL_LIMIT_DEG = 30.0
+# A closed-loop pole counts as unstable beyond this real part: slower drifts (time to double
+# > 5 min; the nz-hold speed/height mode on the back side of the drag curve) are the outer
+# (guidance) loops' business.
+UNSTABLE_RPS = 0.002
+# Largest gain-crossover frequency per loop (rad/s): keeps the loops clear of the 30 deg/s
+# surface rate limit and of turbulence-driven surface activity.
+WGC_MAX_RPS = {"pitch": 4.0, "roll": 3.0, "yaw": 3.0}
 
 D2R = math.pi / 180.0
 
@@ -146,12 +158,16 @@ def linearise(sim: Simulation, trim, args: dict):
     hu = 1.0  # deg
     for j in range(3):
         e = [0.0, 0.0, 0.0]
-        e[j] = hu
+        # stay inside the +/-30 deg virtual limits (one-sided near them)
+        base_j = trim.wing_flap_deg if j == 0 else 0.0
+        hi = min(hu, VIRTUAL_LIMIT_DEG - base_j)
+        lo = max(-hu, -VIRTUAL_LIMIT_DEG - base_j)
+        e[j] = hi
         xp, fp, yp = run({}, e)
-        e[j] = -hu
+        e[j] = lo
         xm, fm, ym = run({}, e)
-        B[:, j] = (fp - fm) / (2 * hu)
-        D[:, j] = (yp - ym) / (2 * hu)
+        B[:, j] = (fp - fm) / (hi - lo)
+        D[:, j] = (yp - ym) / (hi - lo)
     run({})  # leave the sim at the trim
     return A, B, C, D
 
@@ -249,7 +265,7 @@ def broken_loop(A0, B0, M, i):
     return AL, BL, CL
 
 
-_W = np.logspace(-2, 2.3, 400)
+_W = np.logspace(-4, 2.3, 600)
 
 
 def loop_response(AL, BL, CL, w=_W):
@@ -263,7 +279,7 @@ def loop_response(AL, BL, CL, w=_W):
 def grid_margins(AL, BL, CL):
     """(GM dB (smallest |log|), PM deg (smallest |.|)) from a frequency grid (design-time estimate)."""
     L = loop_response(AL, BL, CL)[0]
-    gm, pm = np.inf, np.inf
+    gm, pm, wgc = np.inf, np.inf, 0.0
     ang = np.angle(-L)
     for k in np.where(np.diff(np.sign(ang)))[0]:
         if np.real(L[k]) <= 0 and abs(ang[k] - ang[k + 1]) < np.pi:
@@ -271,7 +287,8 @@ def grid_margins(AL, BL, CL):
     mag = np.abs(L) - 1
     for k in np.where(np.diff(np.sign(mag)))[0]:
         pm = min(pm, abs((np.degrees(np.angle(L[k])) % 360.0) - 180.0))
-    return gm, pm
+        wgc = max(wgc, _W[k])
+    return gm, pm, wgc
 
 
 def step(Acl, Bcl, out_rows, t_end, dt=0.02):
@@ -288,7 +305,7 @@ def step(Acl, Bcl, out_rows, t_end, dt=0.02):
 
 def damping_penalty(Acl, zeta_min, wmin=0.4):
     ev = np.linalg.eigvals(Acl)
-    if np.max(ev.real) >= 0.0:
+    if np.max(ev.real) >= UNSTABLE_RPS:
         return 1e3 * (1.0 + np.max(ev.real))
     pen = 0.0
     for lam in ev:
@@ -300,8 +317,12 @@ def damping_penalty(Acl, zeta_min, wmin=0.4):
     return pen
 
 
-def margin_penalty(gm, pm):
+def margin_penalty(gm, pm, wgc=0.0, wgc_max=np.inf):
+    """Margins below the design targets, and a crossover above wgc_max (the 30 deg/s surface
+    rate limit: a 5 deg command amplitude saturates it above 6 rad/s)."""
     pen = 0.0
+    if wgc > wgc_max:
+        pen += (wgc / wgc_max - 1.0) ** 2 * 50
     if gm < GM_TARGET_DB:
         pen += (GM_TARGET_DB - gm) ** 2 * 5
     if pm < PM_TARGET_DEG:
@@ -338,9 +359,9 @@ def eval_pitch(g, plant, detail=False):
     resp = step(Acl, Bcl, u_row, 4.0)
     nz = resp[:, 0]
     u = resp[:, 1] + K[5][0, 0]
-    gm, pm = grid_margins(*broken_loop(A0, B0, M, 0))
+    gm, pm, wgc = grid_margins(*broken_loop(A0, B0, M, 0))
     u_ss = abs(u[-1]) + 1e-9
-    j = np.mean((nz - 1.0) ** 2) * 10 + pen + margin_penalty(gm, pm)
+    j = np.mean((nz - 1.0) ** 2) * 10 + pen + margin_penalty(gm, pm, wgc, WGC_MAX_RPS["pitch"])
     j += max(0.0, np.max(np.abs(u)) / u_ss - 2.5) ** 2
     j += max(0.0, np.max(nz) - 1.1) ** 2 * 100  # overshoot
     ratio = g["ki"] / g["kn"]  # PI zero kept in [0.5, 8] rad/s
@@ -362,11 +383,12 @@ def eval_lat(g, plant, kc, ta, detail=False):
     phi, beta = resp[:, 0], resp[:, 1]
     ur = resp[:, 2] + K[5][0, 0]
     gms = [grid_margins(*broken_loop(A0, B0, M, i)) for i in (0, 1)]
-    j = np.mean((phi - 1.0) ** 2) * 10 + 200 * np.mean(beta**2) + pen
-    j += sum(margin_penalty(gm, pm) for gm, pm in gms)
+    tail = phi[int(4.0 / 0.02):]  # 4-6 s after the step: the bank must have settled
+    j = np.mean((phi - 1.0) ** 2) * 10 + 1000 * np.mean((tail - 1.0) ** 2) + 200 * np.mean(beta**2) + pen
+    j += sum(margin_penalty(gm, pm, wgc, WGC_MAX_RPS[loop]) for (gm, pm, wgc), loop in zip(gms, ("roll", "yaw")))
     j += max(0.0, np.max(phi) - 1.08) ** 2 * 100
-    ratio = g["kphii"] / g["kphi"]  # roll integral zero kept in [0.1, 1] rad/s
-    j += max(0.0, math.log(0.1 / ratio)) ** 2 * 10 + max(0.0, math.log(ratio / 1.0)) ** 2 * 10
+    ratio = g["kphii"] / g["kphi"]  # roll integral zero kept in [0.3, 1.5] rad/s (bank error gone in seconds)
+    j += max(0.0, math.log(0.3 / ratio)) ** 2 * 30 + max(0.0, math.log(ratio / 1.5)) ** 2 * 30
     j += max(0.0, np.max(np.abs(ur)) / (abs(ur[-1]) + abs(K[5][0, 0]) + 1e-9) - 3.0) ** 2
     if detail:
         return dict(margins=gms, phi=phi, beta=beta, eig=np.linalg.eigvals(Acl), j=j)
@@ -397,10 +419,34 @@ def optimise(keys, x0, fun, signed=(), restarts=2, reg=0.0):
     return unpack(best.x), float(best.fun)
 
 
+def quasi_trim(sim, h_rwy_ft, mach, pitch_deg, gamma_deg):
+    """Zero pitching moment at a given virtual elevator (not a steady glide): solves alpha."""
+    mixer = NasaMixer()
+    surf = dict(zip(SURFACE_ORDER, mixer.allocate(pitch_deg, 0.0, 0.0, 0.0).commands_deg))
+
+    def cm(alpha):
+        sim.initialize(InitialCondition(x_rwy_ft=-20000.0, y_rwy_ft=0.0, h_rwy_ft=h_rwy_ft, psi_rwy_deg=0.0,
+                                        gamma_deg=gamma_deg, mach=mach, alpha_deg=alpha, surfaces_deg=surf))
+        return sim.get("m_aero") / sim.get("qbar_area") / sim["metrics/cbarw-ft"]
+
+    alpha = brentq(cm, -2.0, 26.0, xtol=1e-8)
+    cm(alpha)
+    return TrimResult(alpha_deg=alpha, gamma_deg=gamma_deg, theta_deg=sim.get("theta"), wing_flap_deg=pitch_deg,
+                      speedbrake_deg=0.0, gear_down=False, keas_kt=sim.get("ve"), mach=sim.get("mach"),
+                      qbar_psf=sim.get("qbar"), lift_to_drag=sim.get("CL") / sim.get("CD"), residual=abs(cm(alpha)),
+                      pitch_effector="mixer")
+
+
+def trim_point(sim, args):
+    if "pitch_deg" in args:
+        return quasi_trim(sim, args["h_rwy_ft"], args["mach"], args["pitch_deg"], args["gamma_deg"])
+    return trim_glide(sim, pitch_effector="mixer", **args)
+
+
 def design_point(sim, name, args, prev=None):
     """Trim, linearise and design one point; ``prev`` (normalised gains of the neighbouring
     point, already designed) is the starting guess and the regularisation target."""
-    tr = trim_glide(sim, pitch_effector="mixer", **args)
+    tr = trim_point(sim, args)
     A, B, C, D = linearise(sim, tr, args)
     lon, lat, coupling = decouple(A, B, C, D)
     Bl = lon[1]
@@ -533,26 +579,36 @@ CHECK_POINTS = (
     ("225KEAS/1.5kft", dict(h_rwy_ft=1500.0, keas_kt=225.0)),
     ("300KEAS/3kft", dict(h_rwy_ft=3000.0, keas_kt=300.0)),
     ("200KEAS/10kft", dict(h_rwy_ft=10000.0, keas_kt=200.0)),
+    ("M1.4/60kft", dict(h_rwy_ft=60000.0, mach=1.4)),
+    ("M1.9/72kft qtrim", dict(h_rwy_ft=72000.0, mach=1.9, pitch_deg=-20.0, gamma_deg=-10.0)),
+    # speedbrake open: the roll gains are divided by the mixer's roll-effectiveness factor
+    ("M0.8/32kft SB25", dict(h_rwy_ft=32000.0, mach=0.8, speedbrake_deg=25.0)),
+    ("250KEAS/3kft SB40", dict(h_rwy_ft=3000.0, keas_kt=250.0, speedbrake_deg=40.0)),
+    ("200KEAS/300ft gear SB20", dict(h_rwy_ft=300.0, keas_kt=200.0, gear_down=True, speedbrake_deg=20.0)),
 )
 
 
 def schedule_check(sim, doc):
     """Margins at off-design trims with the gains the autopilot's schedule gives there."""
-    from flightctl.autopilot.pid import PidSchedule
+    from flightctl.autopilot.pid import PidSchedule, roll_effectiveness_factor
 
     sched = PidSchedule(doc)
     out = []
     for name, args in CHECK_POINTS:
-        tr = trim_glide(sim, pitch_effector="mixer", **args)
+        tr = trim_point(sim, args)
         A, B, C, D = linearise(sim, tr, args)
         lon, lat, _ = decouple(A, B, C, D)
         g = sched.gains(tr.mach, tr.qbar_psf)
+        f_roll = roll_effectiveness_factor(tr.speedbrake_deg)
+        for k in ("kphi", "kp", "kphii"):
+            g[k] /= f_roll
         vt = sim.get("vt")
         r = dict(pitch={k: g[k] for k in PITCH_KEYS}, lat={k: g[k] for k in LAT_KEYS},
                  kc=G0_FPS2 * math.cos(math.radians(tr.theta_deg)) / vt, ta=math.tan(math.radians(tr.alpha_deg)),
                  pplant=pitch_models(lon), lplant=lat_models(lat))
         m, _, _ = verify(r)
         out.append(dict(name=name, mach=_f(tr.mach, 4), qbar_psf=_f(tr.qbar_psf, 2), keas_kt=_f(tr.keas_kt, 2),
+                        speedbrake_deg=tr.speedbrake_deg, roll_factor=f_roll,
                         alpha_deg=_f(tr.alpha_deg, 3),
                         margins={loop: dict(gm_db=_f(v[0], 2), pm_deg=_f(v[1], 2), wgc_rps=_f(v[2], 3), wpc_rps=_f(v[3], 3))
                                  for loop, v in m.items()}))
@@ -561,7 +617,7 @@ def schedule_check(sim, doc):
 
 # The design starts at 300 KEAS / 10 kft and continues outward in Mach (each point starts from,
 # and is regularised toward, its neighbour's normalised gains): two chains, run in parallel.
-CHAINS = ((3, 2, 1, 0), (3, 4, 5))
+CHAINS = ((3, 2, 1, 0, 6, 7), (3, 4, 5))
 
 
 def _design_chain(chain):
@@ -636,28 +692,43 @@ shaped commands are used from the step after they change.
 - **Speedbrake** passes through; the gear is the loop's business.
 - **Anti-windup** on every integrator: each is clamped to +/-30 deg (the virtual limit), and when
   the channel output exceeds +/-30 deg the integrator is driven back by
-  `(u_sat - u) / T_aw` (back-calculation, T_aw = 0.3 s); the output is clamped to +/-30 deg.
-- **Bumpless start**: at `reset` the pitch integrator is set so that the first output equals the
-  trim elevator, interpolated from a JSBSim trim table over (Mach, alpha, speedbrake) (the virtual
-  elevator that zeroes the pitching moment at q = 0, gear up, generated by this tool); the lateral
-  integrators start at zero (wings-level trim is symmetric).
+  `(u_sat - u) / T_aw` (back-calculation, T_aw = 0.3 s); the output is clamped to +/-30 deg. The
+  bank integrator also pauses while the bank command's rate limit is active (conditional
+  integration: no windup from the lag behind a commanded roll).
+- **Bumpless start**: at `reset` the integrators are set so that the first output equals the trim:
+  the loop's known trim deflections (`trim_virtual_deg`, set by `flightctl.loop` before `reset`) or,
+  without them, the trim elevator interpolated from a JSBSim trim table over (Mach, alpha,
+  speedbrake) (the virtual elevator that zeroes the pitching moment at q = 0, gear up, generated by
+  this tool) and zero lateral trim. Integrators hold while the weight is on the wheels.
 
 ## Schedule
 
 {rule}
+The roll gains (kphi, kp, kphii) are further divided by the mixer's small-signal roll-effectiveness
+factor of the commanded speedbrake, `1 + min(1, R / 5 deg)` with the flap room
+`R = SB/3` (SB <= 15 deg) or `SB - 10`: with the speedbrake closed the body flaps sit on their stops
+and a roll command moves two of the four, open it moves all four (`roll_effectiveness_factor`).
 Reference qbar {qref:.0f} psf, qbar clamp {qlo:.0f}-{qhi:.0f} psf. Below the lowest design Mach and above the
 highest the end-point gains are held.
 
 ## Design method
 
-At each point: trimmed glide (`trim_glide`, virtual elevator through the mixer); central finite
+At each point: trimmed glide (`trim_glide`, virtual elevator through the mixer) or, supersonic
+where no steady glide exists, a *quasi-trim* (zero pitching moment at a virtual elevator of
+-20 deg, flight path -10 deg; lift does not balance weight, so the point is not steady, but the
+short-period and lateral dynamics linearised there are those the autopilot meets); central finite
 differences of JSBSim's accelerations after `run_ic` with every state knob and virtual input
 perturbed (the Jacobian solved against the measured state changes); actuator {act} and a
 2nd-order Pade approximation of a {delay:.0f} ms delay (50 Hz zero-order hold plus one physics
 frame) on every virtual input. Gains: Nelder-Mead on the fixed PID structure minimising the
-integral of squared step-tracking error (nz for pitch; phi plus a sideslip penalty for the lateral
-pair) with penalties on closed-loop damping (zeta >= 0.5 pitch, 0.4 lateral), control overshoot,
-and margins below the design targets {gmt:.0f} dB / {pmt:.0f} deg. Margins are then checked with
+integral of squared step-tracking error (nz for pitch; phi, with a heavy weight on the error 4-6 s
+after the step and a sideslip penalty, for the lateral pair) with penalties on closed-loop damping (zeta >= 0.5 pitch, 0.4 lateral), control overshoot, a
+gain crossover above {wgc} rad/s (a 5 deg command saturates the 30 deg/s surface rate limit
+above 6 rad/s; found necessary in the nominal TAEM flight, where higher-bandwidth lateral
+gains limit-cycled once the speedbrake doubled the roll effectiveness),
+and margins below the design targets {gmt:.0f} dB / {pmt:.0f} deg; a closed-loop pole counts as
+unstable beyond Re s = {unst} rad/s (slower drifts, such as the speed mode under nz hold on the back
+side of the drag curve at 200 KEAS, are left to the guidance's outer loops). Margins are then checked with
 python-control (`control.stability_margins`) on each loop broken at its actuator input with the
 other loops closed (roll and yaw are one coupled lateral system; the longitudinal and lateral
 dynamics decouple at the wings-level trim: largest cross term in A listed below).
@@ -668,7 +739,8 @@ def write_doc(doc):
     req_gm, req_pm = doc["margin_requirement"]["gm_db"], doc["margin_requirement"]["pm_deg"]
     lines = [DOC_HEAD.format(rule=doc["schedule_rule"], qref=doc["qbar_ref_psf"], qlo=doc["qbar_clamp_psf"][0],
                              qhi=doc["qbar_clamp_psf"][1], act=doc["actuator"], delay=doc["delay_s"] * 1000,
-                             gmt=GM_TARGET_DB, pmt=PM_TARGET_DEG)]
+                             gmt=GM_TARGET_DB, pmt=PM_TARGET_DEG, unst=UNSTABLE_RPS,
+                             wgc=", ".join(f"{k} {v:.0f}" for k, v in WGC_MAX_RPS.items()))]
     lines.append("## Design points (trimmed glides)\n")
     lines.append("| point | Mach | qbar psf | KEAS | alpha deg | gamma deg | pitch trim deg | lon/lat coupling |")
     lines.append("|---|---|---|---|---|---|---|---|")
@@ -705,8 +777,8 @@ def write_doc(doc):
     lines.append("\n### Off-design check with the scheduled gains\n")
     lines.append("Trimmed glides between and beside the design points, linearised the same way, with the gains the "
                  "autopilot's schedule gives there (`PidSchedule.gains`).\n")
-    lines.append("| point | Mach | qbar psf | pitch GM/PM | roll GM/PM | yaw GM/PM | meets |")
-    lines.append("|---|---|---|---|---|---|---|")
+    lines.append("| point | Mach | qbar psf | speedbrake deg (roll factor) | pitch GM/PM | roll GM/PM | yaw GM/PM | meets |")
+    lines.append("|---|---|---|---|---|---|---|---|")
     cfails = []
     for p in doc.get("schedule_check", ()):
         ok = True
@@ -717,7 +789,9 @@ def write_doc(doc):
             if abs(m["gm_db"]) < req_gm or abs(m["pm_deg"]) < req_pm:
                 ok = False
                 cfails.append(f"{p['name']} {loop}")
-        lines.append(f"| {p['name']} | {p['mach']:.3f} | {p['qbar_psf']:.1f} | " + " | ".join(cells) + f" | {'yes' if ok else 'NO'} |")
+        sb = f"{p.get('speedbrake_deg', 0.0):.0f} ({p.get('roll_factor', 1.0):.2f})"
+        lines.append(f"| {p['name']} | {p['mach']:.3f} | {p['qbar_psf']:.1f} | {sb} | " + " | ".join(cells)
+                     + f" | {'yes' if ok else 'NO'} |")
     lines.append("")
     lines.append(("Off-design loops below the requirement: " + ", ".join(cfails) + ".") if cfails else
                  "Every off-design check point meets the requirement with the scheduled gains.")
