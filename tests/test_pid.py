@@ -132,27 +132,30 @@ def test_anti_windup_integrator_bounded_and_at_the_back_calculation_equilibrium(
     assert v.roll_deg == 30.0 and abs(ap.i_roll) <= 30.0 and abs(v.yaw_deg) <= 30.0
 
 
-def test_bank_integrator_pauses_while_the_command_ramps_then_integrates_kphii_e():
-    """Conditional integration: dI/dt = 0 while the 10 deg/s rate limit is active, Kphii e after."""
+def test_bank_integrator_pauses_while_the_reference_moves_then_integrates_kphii_e():
+    """Conditional integration: dI/dt = 0 while the bank reference is > 1 deg from the command,
+    Kphii (phi_f - phi) after; the reference approaches the command with its 0.6 s time constant."""
     ap = PidAutopilot()
     st = _trim_state()
     cmd = GuidanceCommand(nz_cmd_g=st.nz_g)
     ap.reset(st, cmd, pitch_trim_deg=4.0)
-    cmd.phi_cmd_deg = 2.0  # 0.2 s of ramp at 10 deg/s; small enough not to saturate
+    cmd.phi_cmd_deg = 2.0  # small enough not to saturate anything
     dt = 0.02
-    ap.step(st, cmd, dt)
-    for _ in range(8):  # still ramping: phi_f < 2 deg - one step
-        i0 = ap.i_roll
-        ap.step(st, cmd, dt)
-        assert ap.ramping and ap.i_roll == i0
-    for _ in range(5):
-        ap.step(st, cmd, dt)
-    assert not ap.ramping and ap.phi_f == pytest.approx(2.0)
     g = dict(zip(GAIN_KEYS, ap.g))
-    i0 = ap.i_roll
-    v = ap.step(st, cmd, dt)
-    assert abs(v.roll_deg) < 30.0
-    assert ap.i_roll - i0 == pytest.approx(g["kphii"] * math.radians(2.0) * dt, rel=1e-9)
+    paused = integrating = 0
+    for _ in range(100):
+        i0, was_ramping, phi_f0 = ap.i_roll, ap.ramping, ap.phi_f
+        v = ap.step(st, cmd, dt)
+        assert abs(v.roll_deg) < 30.0
+        if was_ramping:
+            assert ap.i_roll == i0
+            paused += 1
+        else:
+            assert ap.i_roll - i0 == pytest.approx(g["kphii"] * math.radians(phi_f0) * dt, rel=1e-9, abs=1e-15)
+            integrating += 1
+    # 2 deg -> within 1 deg after 0.6 ln 2 = 0.42 s (21 steps at 50 Hz), then integrating
+    assert abs(paused - 21) <= 1 and integrating >= 75
+    assert ap.phi_f == pytest.approx(2.0 * (1.0 - math.exp(-2.0 / 0.6)), abs=0.02)
 
 
 def test_bumpless_reset_first_output_is_the_trim_and_command_steps_are_rate_limited():

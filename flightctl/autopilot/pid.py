@@ -9,13 +9,15 @@ Laws (degrees of virtual surface out, NasaMixer signs; angles in rad inside the 
                                                               the velocity vector)
   speedbrake = the guidance's command (passed through)
 
-nz_f and phi_f are the guidance commands shaped by rate limits (1 g/s, 10 deg/s) starting
-from the measured values at ``reset``; the roll-rate damper is fed the shaped command's
-rate (p_ff = d phi_f / dt) so that it does not fight a commanded roll; ``q - r tan(phi)`` is
+nz_f is the nz command rate-limited to 1 g/s; phi_f the bank command through a first-order
+reference (0.6 s) rate-limited to 10 deg/s; both start from the measured values at ``reset``.
+The roll-rate damper is fed the reference's rate (p_ff = d phi_f / dt), so it does not fight
+a commanded roll and the feed-forward fades out smoothly at its end; ``q - r tan(phi)`` is
 the turn-corrected pitch rate (no pitch-rate fight in a level turn, where nz settles at the
 total 1/cos(phi) that guidance commands). Every integrator is clamped to the virtual limit (+/-30 deg) and driven back by
 back-calculation, ``(u_sat - u) / T_aw``, while its channel saturates; the bank integrator
-also pauses while the bank command's rate limit is active (conditional integration); integrators hold with
+also pauses while the bank reference is more than 1 deg from the command (conditional
+integration); integrators hold with
 weight on wheels. At ``reset`` the pitch integrator is set so that the first output equals the
 trim elevator from the schedule's trim table (Mach, alpha, speedbrake), or a given trim.
 
@@ -43,6 +45,7 @@ R2D = 180.0 / math.pi
 VIRTUAL_LIMIT_DEG = 30.0
 TAN_PHI_MAX = math.tan(70.0 * D2R)
 V_MIN_FPS = 100.0
+PHI_SETTLED_DEG = 1.0  # the bank integrator runs once the bank reference is this close to the command
 
 
 ROLL_AMPLITUDE_REF_DEG = 5.0
@@ -178,11 +181,13 @@ class PidAutopilot:
         rate_hz: float = 50.0,
         nz_rate_gps: float = 1.0,
         phi_rate_dps: float = 10.0,
+        phi_tau_s: float = 0.6,
         t_aw_s: float = 0.3,
         phi_cmd_max_deg: float = 75.0,
     ):
         for nm, v, lo, hi in (("rate_hz", rate_hz, 1.0, 1000.0), ("nz_rate_gps", nz_rate_gps, 0.01, 100.0),
-                              ("phi_rate_dps", phi_rate_dps, 0.1, 1000.0), ("t_aw_s", t_aw_s, 0.01, 100.0),
+                              ("phi_rate_dps", phi_rate_dps, 0.1, 1000.0), ("phi_tau_s", phi_tau_s, 0.02, 10.0),
+                              ("t_aw_s", t_aw_s, 0.01, 100.0),
                               ("phi_cmd_max_deg", phi_cmd_max_deg, 1.0, 89.0)):
             if not lo <= v <= hi:
                 raise ValueError(f"PidAutopilot: {nm} = {v} is out of range [{lo}, {hi}]")
@@ -190,6 +195,7 @@ class PidAutopilot:
         self.rate_hz = float(rate_hz)
         self.nz_rate_gps = float(nz_rate_gps)
         self.phi_rate_dps = float(phi_rate_dps)
+        self.phi_tau_s = float(phi_tau_s)
         self.t_aw_s = float(t_aw_s)
         self.phi_cmd_max_deg = float(phi_cmd_max_deg)
         self.out = VirtualCommand()
@@ -314,12 +320,17 @@ class PidAutopilot:
         # command shaping (rate limits), used from the next step on (a reset is bumpless)
         dnz = self.nz_rate_gps * dt_s
         self.nz_f += _clamp(cmd.nz_cmd_g - self.nz_f, -dnz, dnz)
-        dphi_max = self.phi_rate_dps * dt_s
+        # bank: first-order reference (time constant phi_tau_s) with a rate limit; its rate is
+        # the roll-rate feed-forward, which thus fades out smoothly at the end of a roll
         phi_c = _clamp(cmd.phi_cmd_deg, -self.phi_cmd_max_deg, self.phi_cmd_max_deg)
-        self.ramping = abs(phi_c - self.phi_f) > dphi_max  # rate limit active
-        dphi = _clamp(phi_c - self.phi_f, -dphi_max, dphi_max)
+        e_ref = phi_c - self.phi_f
+        rate = _clamp(e_ref / self.phi_tau_s, -self.phi_rate_dps, self.phi_rate_dps)
+        self.ramping = abs(e_ref) > PHI_SETTLED_DEG  # bank integrator paused while the reference moves
+        dphi = rate * dt_s
+        if abs(dphi) > abs(e_ref):
+            dphi = e_ref
         self.phi_f += dphi
-        self.p_ff = dphi * D2R / dt_s  # roll-rate feed-forward of the shaped command
+        self.p_ff = dphi * D2R / dt_s
 
         o = self.out
         o.pitch_deg = us
