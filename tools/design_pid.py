@@ -689,7 +689,8 @@ shaped commands are used from the step after they change.
   `r_ref = r_cmd + g sin(phi) cos(theta) / V + p tan(alpha)` (turn-coordination crossfeed, and the
   body yaw rate of a roll about the velocity vector, so that rolling does not build sideslip at
   high alpha; the Shuttle DAP's stability-axis blending); `Kari roll` is the
-  aileron-to-rudder interconnect cancelling the yaw of the differential body flaps.
+  aileron-to-rudder interconnect (the body-flap differential also yaws; its gain is optimised
+  with the others, not set to cancel that yaw).
 - **Speedbrake** passes through; the gear is the loop's business.
 - **Anti-windup** on every integrator: each is clamped to +/-30 deg (the virtual limit), and when
   the channel output exceeds +/-30 deg the integrator is driven back by
@@ -725,8 +726,9 @@ frame) on every virtual input. Gains: Nelder-Mead on the fixed PID structure min
 integral of squared step-tracking error (nz for pitch; phi plus a sideslip penalty for the lateral
 pair) with penalties on closed-loop damping (zeta >= 0.5 pitch, 0.4 lateral), control overshoot, a
 gain crossover above {wgc} rad/s (a 5 deg command saturates the 30 deg/s surface rate limit
-above 6 rad/s; found necessary in the nominal TAEM flight, where higher-bandwidth lateral
-gains limit-cycled once the speedbrake doubled the roll effectiveness),
+above 6 rad/s; a soft penalty, so some loops cross a little higher; found necessary: an
+earlier, higher-bandwidth lateral design limit-cycled in the nominal TAEM flight once the
+speedbrake opened),
 and margins below the design targets {gmt:.0f} dB / {pmt:.0f} deg; a closed-loop pole counts as
 unstable beyond Re s = {unst} rad/s (slower drifts, such as the speed mode under nz hold on the back
 side of the drag curve at 200 KEAS, are left to the guidance's outer loops). Margins are then checked with
@@ -798,7 +800,21 @@ def write_doc(doc):
                  "Every off-design check point meets the requirement with the scheduled gains.")
     lines.append("\nThe margins are of the linear model: the 30 deg/s surface rate limit, the mixer's clamps "
                  "(the upper body flaps sit on their 0 deg stop with the speedbrake closed, so each roll "
-                 "direction uses one upper and one lower flap), and the schedule between points are not in them.\n")
+                 "direction uses one upper and one lower flap) are not in them; the off-design table is the "
+                 "check of the schedule between points.\n")
+    lines.append("## Known limitations\n")
+    lines.append("- The optimised lateral gains are not smooth across the schedule (kb changes sign between "
+                 "300 KEAS/10 kft and Mach 0.7); the off-design checks between those points pass, but a "
+                 "smoother schedule would need a regularised or structured design.")
+    lines.append("- The loop's TAEM-interface state (Mach 2.2, alpha 13.5 deg, elevator at -30 deg) is not "
+                 "moment-trimmed: the vehicle pitches down to alpha ~5 deg in the first seconds with the "
+                 "pitch channel saturated; the supersonic flight runs at the nose-up stop for ~40 s "
+                 "(anti-windup keeps the integrator bounded).")
+    lines.append("- The seed chapter's imposed-alpha gust (25 deg for 3 s, scenario seed-gust) is not survived: "
+                 "the nz loop answers the aerodynamic nz spike with nose-down elevator while the vehicle "
+                 "already pitches down; the run diverges at alpha < -15 deg.")
+    lines.append("- The design model is linear, per point; rate limits and mixer clamps are only checked in "
+                 "the JSBSim tests and flights.\n")
     lines.append("## Closed-loop poles (|s| < 30 rad/s)\n")
     for p in doc["points"]:
         fmt = lambda ps: ", ".join(f"{a:.2f}{b:+.2f}j" for a, b in ps if b >= 0)  # noqa: E731
