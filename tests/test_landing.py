@@ -4,6 +4,7 @@ within 30 ft of the centreline, sink <= 5 ft/s, 170-215 KEAS, roll within 5 deg,
 import numpy as np
 import pytest
 
+from flightctl.autopilot.pid import PidAutopilot
 from flightctl.autopilot.smc import SmcAutopilot
 from flightctl.loop import fly
 from flightctl.metrics import touchdown_check
@@ -53,6 +54,14 @@ def test_smc_seed_gust_survives_and_lands_within_every_limit():
     on = r["alpha_imposed_active"] > 0.5
     t_on = r["t_s"][on]
     assert t_on[0] == pytest.approx(185.0, abs=1 / 120) and t_on[-1] == pytest.approx(188.0 - 1 / 120, abs=1 / 120)
+    assert r.status == "landed", r.summary["reason"]
+    check = touchdown_check(r.summary["touchdown"])
+    assert check["all_pass"], {k: v for k, v in check["checks"].items() if not v["pass"]}
+
+
+def test_pid_nominal_lands_within_every_limit():
+    """The gain-scheduled PID baseline through the same guidance, plant and allocator."""
+    r = fly(load_scenario("nominal"), PidAutopilot())
     assert r.status == "landed", r.summary["reason"]
     check = touchdown_check(r.summary["touchdown"])
     assert check["all_pass"], {k: v for k, v in check["checks"].items() if not v["pass"]}
