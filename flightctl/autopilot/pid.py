@@ -81,6 +81,11 @@ def _seg(xs: tuple[float, ...], x: float) -> tuple[int, float]:
     return i, (x - xs[i]) / (xs[i + 1] - xs[i])
 
 
+ALPHA_MIN_DEG = -1.0  # angle-of-attack protection (as flightctl.autopilot.smc.SmcConfig)
+ALPHA_MAX_DEG = 30.0
+ALPHA_LEAD_S = 1.0
+K_ALPHA_PITCH = 8.0  # deg of virtual elevator per deg of predicted alpha outside the bounds
+
 class PidSchedule:
     """The gain tables and the trim table of the PID autopilot (data plus interpolation)."""
 
@@ -282,10 +287,21 @@ class PidAutopilot:
         # pitch: Nz / pitch-rate blend with the trim integrator
         e_nz = state.nz_g - self.nz_f
         u = kq * (state.q_rps - state.r_rps * tphi) + kn * e_nz + self.i_pitch
+        # angle-of-attack protection, the same bounds and lead as the SMC/SMDO's (an addition for
+        # the seed's imposed-alpha gust): alpha predicted ALPHA_LEAD_S ahead outside
+        # [ALPHA_MIN_DEG, ALPHA_MAX_DEG] adds K_ALPHA_PITCH deg of elevator per deg, and holds
+        # the trim integrator
+        alpha_pred = state.alpha_deg + ALPHA_LEAD_S * state.q_rps / D2R
+        protect = 0.0
+        if alpha_pred < ALPHA_MIN_DEG:
+            protect = K_ALPHA_PITCH * (alpha_pred - ALPHA_MIN_DEG)
+        elif alpha_pred > ALPHA_MAX_DEG:
+            protect = K_ALPHA_PITCH * (alpha_pred - ALPHA_MAX_DEG)
+        u += protect
         us = _clamp(u, -lim, lim)
         if us != u:
             sat += 1.0
-        if not hold:
+        if not hold and protect == 0.0:
             self.i_pitch = _clamp(self.i_pitch + (ki * e_nz + (us - u) / self.t_aw_s) * dt_s, -lim, lim)
         self.u_pitch = u
 
