@@ -324,7 +324,8 @@ class Simulation:
         s[6](cmds_deg[6])
 
     def surface_positions(self) -> tuple[float, ...]:
-        return tuple(g() for g in self._pos_get)
+        g = self._pos_get
+        return (g[0](), g[1](), g[2](), g[3](), g[4](), g[5](), g[6]())
 
     def surface_commands(self) -> tuple[float, ...]:
         return tuple(g() for g in self._cmd_get)
@@ -385,8 +386,10 @@ class Simulation:
         """
         w = self._wow_get
         down = self._get["gear_pos"]() > 0.99
+        # structure points are units 3-8 (STRUCTURE_UNITS); summed, since each WOW is 0 or 1
+        structure = w[3]() + w[4]() + w[5]() + w[6]() + w[7]() + w[8]() > 0.5
         return (
             down and (w[1]() > 0.5 or w[2]() > 0.5),
             down and w[0]() > 0.5,
-            any(w[i]() > 0.5 for i in STRUCTURE_UNITS),
+            structure,
         )
