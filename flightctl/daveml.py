@@ -102,23 +102,28 @@ class DaveModel:
         if unknown:
             raise DaveMLError(f"unknown inputs {sorted(unknown)}; the model's inputs are {self.inputs}")
         for var_id in self.order:
-            var = self.variables[var_id]
-            if var.is_input:
-                value = float(inputs[var_id])
-            elif var_id in self.functions:
-                value = self._lookup(self.functions[var_id], values)
-            elif var.calculation is not None:
-                value = _eval_mathml(var.calculation, values)
-            elif var.initial_value is not None:
-                value = var.initial_value
-            else:
-                raise DaveMLError(f"variable {var_id} has no value, calculation or table")
-            if var.min_value is not None:
-                value = max(value, var.min_value)
-            if var.max_value is not None:
-                value = min(value, var.max_value)
-            values[var_id] = value
+            values[var_id] = self.value_of(var_id, inputs, values)
         return values
+
+    def value_of(self, var_id: str, inputs: dict[str, float], values: dict[str, float]) -> float:
+        """One variable's value from the inputs and the values it depends on (already in ``values``),
+        with its minValue/maxValue clamps."""
+        var = self.variables[var_id]
+        if var.is_input:
+            value = float(inputs[var_id])
+        elif var_id in self.functions:
+            value = self._lookup(self.functions[var_id], values)
+        elif var.calculation is not None:
+            value = _eval_mathml(var.calculation, values)
+        elif var.initial_value is not None:
+            value = var.initial_value
+        else:
+            raise DaveMLError(f"variable {var_id} has no value, calculation or table")
+        if var.min_value is not None:
+            value = max(value, var.min_value)
+        if var.max_value is not None:
+            value = min(value, var.max_value)
+        return value
 
     def _lookup(self, fn: TableFunction, values: dict[str, float]) -> float:
         coords = []

@@ -126,20 +126,7 @@ class IncrementalEvaluator:
         m = self.model
         values = dict(base)
         for var_id in self._closure(frozenset(changed)):
-            var = m.variables[var_id]
-            if var.is_input:
-                value = float(inputs[var_id])
-            elif var_id in m.functions:
-                value = m._lookup(m.functions[var_id], values)
-            elif var.calculation is not None:
-                value = daveml._eval_mathml(var.calculation, values)
-            else:
-                value = var.initial_value
-            if var.min_value is not None:
-                value = max(value, var.min_value)
-            if var.max_value is not None:
-                value = min(value, var.max_value)
-            values[var_id] = value
+            values[var_id] = m.value_of(var_id, inputs, values)
         return values
 
 
