@@ -72,9 +72,12 @@ def make_allocator(name: str):
 
 
 def initial_condition(sim: Simulation, scenario) -> InitialCondition:
-    """The scenario's initial state, pitch-trimmed: alpha and the virtual elevator that
-    hold the 1-g-equivalent normal load (cos gamma) with zero pitching moment, as far as
-    the surfaces allow (a steady glide may not exist at the TAEM interface)."""
+    """The scenario's initial state, pitch-trimmed: alpha and the virtual elevator with zero
+    pitching moment about the CG that come closest to the 1-g-equivalent lift (W cos gamma).
+    The moment residual is weighted 1000 times the lift's, so where the surfaces cannot hold
+    that lift (supersonic at the TAEM interface: about 6 deg of alpha at Mach 2.2 with the
+    elevator at -30 deg) the flight starts pitch-trimmed and short of lift, instead of at an
+    alpha it cannot hold."""
     from scipy.optimize import least_squares
 
     ini = scenario.initial
@@ -92,7 +95,7 @@ def initial_condition(sim: Simulation, scenario) -> InitialCondition:
         w = sim.get("mass") * sim.get("gravity")
         qs = sim.get("qbar_area")
         return [(sim.get("CL") * qs - w * math.cos(math.radians(ini.gamma_deg))) / w,
-                10.0 * sim.get("m_aero") / (qs * sim["metrics/cbarw-ft"])]
+                1000.0 * sim.get("m_aero") / (qs * sim["metrics/cbarw-ft"])]
 
     sol = least_squares(res, x0=[8.0, 0.0], bounds=([-2.0, -30.0], [25.0, 30.0]), xtol=1e-10, ftol=1e-10)
     ic = make(float(sol.x[0]), float(sol.x[1]))

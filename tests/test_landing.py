@@ -14,13 +14,13 @@ from flightctl.scenario import load_scenario
 # seed 1). Behaviour-preserving changes (speed-ups, refactoring) must reproduce it to round-off;
 # a deliberate change of the flight updates these numbers in the same commit.
 NOMINAL_SMC_TOUCHDOWN = {
-    "t_s": 304.1166666666667,
-    "sink_rate_fps": 2.539268932652192,
-    "keas_kt": 177.23280918986666,
-    "x_rwy_ft": 2752.4323845202152,
-    "y_rwy_ft": -10.914023325994094,
-    "phi_deg": 3.057267538003908,
-    "beta_deg": 0.6892811836842674,
+    "t_s": 303.7416666666667,
+    "sink_rate_fps": 4.000317752073627,
+    "keas_kt": 186.03456250459848,
+    "x_rwy_ft": 2470.399767419268,
+    "y_rwy_ft": -11.640646350356974,
+    "phi_deg": 0.2132062585489037,
+    "beta_deg": 0.4066323427117629,
 }
 
 
