@@ -49,6 +49,8 @@ from __future__ import annotations
 
 import math
 
+from flightctl.smc.observers import check_substeps
+
 __all__ = ["LEVANT_2003_LAMBDA", "LevantDifferentiator", "levant_kappas"]
 
 #: Levant (2003) recursive-form gains lambda_0..lambda_5 (lambda_0 on the sign term).
@@ -85,9 +87,7 @@ class LevantDifferentiator:
         if method not in _METHODS:
             raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
         self.method = method
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
-        self.substeps = int(substeps)
+        self.substeps = check_substeps(substeps)
         n = self.order
         self.z = [0.0] * (n + 1)
         self.v = [0.0] * (n + 1)

@@ -37,6 +37,13 @@ __all__ = ["SuperTwistingSMDO", "RelaySMDO", "super_twisting_gains"]
 _METHODS = ("implicit", "euler")
 
 
+def check_substeps(substeps) -> int:
+    """The number of integration sub-steps per sample: a whole number >= 1."""
+    if int(substeps) != substeps or substeps < 1:
+        raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+    return int(substeps)
+
+
 def _check_positive(name: str, value: float) -> float:
     value = float(value)
     if not (math.isfinite(value) and value > 0.0):
@@ -117,9 +124,7 @@ class SuperTwistingSMDO:
         if method not in _METHODS:
             raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
         self.method = method
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
-        self.substeps = int(substeps)
+        self.substeps = check_substeps(substeps)
         self.z = 0.0
         self.eta = 0.0
         self.s = 0.0
@@ -220,9 +225,7 @@ class RelaySMDO:
     def __init__(self, rho: float, tau: float, *, substeps: int = 1) -> None:
         self.rho = _check_positive("rho", rho)
         self.tau = _check_positive("tau", tau)
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
-        self.substeps = int(substeps)
+        self.substeps = check_substeps(substeps)
         self.z = 0.0
         self.s = 0.0
         self.omega = 0.0
