@@ -17,23 +17,31 @@ NM_FT = 6076.1
 NOM = profiles.NOMINAL_TAEM_INTERFACE
 
 # (label, range offset nmi, heading offset deg, altitude offset ft); each flown on both sides.
-# The ranges are +/-3..5 nmi, not +/-10: the HL-20 trimmed through NASA's mixer cannot hold more than
-# 5-8 deg of alpha supersonic, so the first ~19 nmi are a dive at L/D < 1 whose length guidance cannot
-# change; the subsonic footprint (max-L/D to max-drag track) is ~14 nmi wide and the nominal sits
-# ~4 nmi inside its long end (docs/guidance.md section 5).  Range -5 nmi (high energy, close in) is a
-# known miss (docs/guidance.md section 7).
+# The issue's spread: range +/-10 nmi, heading +/-30 deg, altitude +/-5,000 ft, and the corners that
+# compound them.
 OFFSETS = [
     ("nominal", 0.0, 0.0, 0.0),
-    ("range -3 nmi", -3.0, 0.0, 0.0),
+    ("range -10 nmi", -10.0, 0.0, 0.0),
+    ("range -5 nmi", -5.0, 0.0, 0.0),
     ("range +5 nmi", 5.0, 0.0, 0.0),
+    ("range +10 nmi", 10.0, 0.0, 0.0),
     ("heading -30", 0.0, -30.0, 0.0),
     ("heading +30", 0.0, 30.0, 0.0),
     ("h -5000 ft", 0.0, 0.0, -5000.0),
     ("h +5000 ft", 0.0, 0.0, 5000.0),
-    ("short, high, hdg -30", -3.0, -30.0, 5000.0),
-    ("long, low, hdg +15", 3.0, 15.0, -3000.0),
+    ("short, high, hdg -30", -10.0, -30.0, 5000.0),
+    ("short, low", -10.0, 0.0, -5000.0),
+    ("long, high, hdg +30", 10.0, 30.0, 5000.0),
+    ("long, low", 10.0, 0.0, -5000.0),
+    ("long, low, hdg +30", 10.0, 30.0, -5000.0),
 ]
-
+# Known misses, outside the HL-20's footprint (docs/guidance.md section 7): 50 nmi out the vehicle is
+# at the long edge of what it can glide (range +10 nmi alone passes, 10-15 kt above the gate's slowest
+# speed); compounded with 5,000 ft less altitude it has ~40,000 ft less energy than the nominal line
+# needs, more than the max-L/D line's reserve (~5 nmi of range), and heading 30 deg away adds ~5 nmi of
+# track.  These reach the gate slow (long, low) or not at all.  They are flown and reported; the test
+# checks they still miss, so that a change which rescues them updates this list.
+KNOWN_MISSES = {"long, low", "long, low, hdg +30", "long, high, hdg +30"}
 
 def _initial(side, dr_nm, dpsi, dh):
     r = NOM["range_nmi"] + dr_nm
@@ -76,8 +84,27 @@ def test_at_least_twelve_cases_both_sides(results):
     assert any(ic["y_rwy_ft"] > 0 for _, ic, _ in results) and any(ic["y_rwy_ft"] < 0 for _, ic, _ in results)
 
 
+def _on_glideslope(r) -> bool:
+    return (r.gate_reached and abs(r.gate_dh_ft) < 100.0 and abs(r.gate_y_ft) < 50.0
+            and 280.0 <= r.gate_keas_kt <= 320.0)
+
+
+def _known_miss(name: str) -> bool:
+    return name[4:] in KNOWN_MISSES
+
+
+def test_known_misses_still_miss(results):
+    missed = [name for name, _, r in results if _known_miss(name)]
+    assert len(missed) == 2 * len(KNOWN_MISSES)
+    for name, _, r in results:
+        if _known_miss(name):
+            assert not _on_glideslope(r), f"{name} now reaches the glideslope: update KNOWN_MISSES"
+
+
 def test_on_glideslope_at_two_nmi(results):
     for name, _, r in results:
+        if _known_miss(name):
+            continue
         assert r.gate_reached, name
         assert abs(r.gate_dh_ft) < 100.0, (name, r.gate_dh_ft)
         assert abs(r.gate_y_ft) < 50.0, (name, r.gate_y_ft)
@@ -86,6 +113,8 @@ def test_on_glideslope_at_two_nmi(results):
 
 def test_touchdown_box(results):
     for name, _, r in results:
+        if _known_miss(name):
+            continue
         assert r.touchdown, name
         assert 500.0 <= r.x_td_ft <= 4000.0, (name, r.x_td_ft)
         assert abs(r.y_td_ft) < 30.0, (name, r.y_td_ft)

@@ -14,13 +14,13 @@ from flightctl.scenario import load_scenario
 # seed 1). Behaviour-preserving changes (speed-ups, refactoring) must reproduce it to round-off;
 # a deliberate change of the flight updates these numbers in the same commit.
 NOMINAL_SMC_TOUCHDOWN = {
-    "t_s": 303.7416666666667,
-    "sink_rate_fps": 4.000317752073627,
-    "keas_kt": 186.03456250459848,
-    "x_rwy_ft": 2470.399767419268,
-    "y_rwy_ft": -11.640646350356974,
-    "phi_deg": 0.2132062585489037,
-    "beta_deg": 0.4066323427117629,
+    "t_s": 324.09166666666664,
+    "sink_rate_fps": 4.1056065626112,
+    "keas_kt": 179.0432705180939,
+    "x_rwy_ft": 3367.791414240679,
+    "y_rwy_ft": -0.8041202481272194,
+    "phi_deg": 1.5146205976714657,
+    "beta_deg": 0.430165488135557,
 }
 
 
@@ -53,7 +53,9 @@ def test_smc_seed_gust_survives_and_lands_within_every_limit():
     r = fly(load_scenario("seed-gust"), SmcAutopilot())
     on = r["alpha_imposed_active"] > 0.5
     t_on = r["t_s"][on]
-    assert t_on[0] == pytest.approx(185.0, abs=1 / 120) and t_on[-1] == pytest.approx(188.0 - 1 / 120, abs=1 / 120)
+    # within one recorded row (the recorder may run below the physics rate)
+    dt_row = float(r["t_s"][1] - r["t_s"][0])
+    assert t_on[0] == pytest.approx(185.0, abs=dt_row + 1e-9) and t_on[-1] == pytest.approx(188.0, abs=dt_row + 1e-9)
     assert r.status == "landed", r.summary["reason"]
     check = touchdown_check(r.summary["touchdown"])
     assert check["all_pass"], {k: v for k, v in check["checks"].items() if not v["pass"]}

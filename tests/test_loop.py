@@ -73,11 +73,12 @@ def test_recorder_columns_and_units(run, tmp_path):
                  "left_wing_flap_pos_deg", "rudder_pos_deg", "ctl_calls"):
         assert name in result.columns, name
     # units: degrees per second from rad/s, feet from the runway frame
-    assert result["h_rwy_ft"][0] == pytest.approx(80000.0, abs=1.0)
     from flightctl.guidance.profiles import NOMINAL_TAEM_INTERFACE as ti
 
+    assert result["h_rwy_ft"][0] == pytest.approx(ti["h_rwy_ft"], abs=1.0)
+
     assert result["x_rwy_ft"][0] == pytest.approx(ti["x_rwy_ft"], abs=1.0)
-    assert result["mach"][0] == pytest.approx(2.2, abs=1e-6)
+    assert result["mach"][0] == pytest.approx(ti["mach"], abs=1e-6)
     q = np.gradient(result["theta_deg"], result["t_s"])
     wings_level = np.abs(result["phi_deg"]) < 1
     assert np.allclose(q[wings_level][5:-5], result["q_dps"][wings_level][5:-5], atol=0.3)

@@ -9,6 +9,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import math
+
 import pytest
 
 from flightctl import PROJECT_ROOT, SCENARIO_DIR
@@ -86,11 +88,16 @@ def test_list_scenarios_has_every_file_with_description():
 
 def test_nominal_taem_interface_and_inheritance():
     nom = load_scenario("nominal")
-    assert nom.initial.mach == pytest.approx(2.2) and nom.initial.h_rwy_ft == 80000.0
     # the TAEM interface derived in docs/guidance.md (profiles.NOMINAL_TAEM_INTERFACE)
     from flightctl.guidance.profiles import NOMINAL_TAEM_INTERFACE as ti
 
-    assert (nom.initial.x_rwy_ft, nom.initial.y_rwy_ft, nom.initial.psi_rwy_deg) == (ti["x_rwy_ft"], ti["y_rwy_ft"], ti["psi_rwy_deg"])
+    ini = nom.initial
+    assert (ini.x_rwy_ft, ini.y_rwy_ft, ini.h_rwy_ft, ini.psi_rwy_deg, ini.mach, ini.gamma_deg) == (
+        ti["x_rwy_ft"], ti["y_rwy_ft"], ti["h_rwy_ft"], ti["psi_rwy_deg"], ti["mach"], ti["gamma_deg"])
+    # the guidance issue's interface: about Mach 2-2.5, 75,000-85,000 ft, 40-60 nmi from the runway
+    assert 2.0 <= ini.mach <= 2.5 and 75000.0 <= ini.h_rwy_ft <= 85000.0
+    assert 40.0 <= math.hypot(ini.x_rwy_ft, ini.y_rwy_ft) / 6076.1 <= 60.0
+    assert ti["range_nmi"] == pytest.approx(math.hypot(ini.x_rwy_ft, ini.y_rwy_ft) / 6076.1, abs=1e-3)
     assert nom.wind.turbulence == "light" and nom.wind.steady_kt == 5.0
     for name in SHIPPED:
         # the TAEM state is defined once (nominal.toml) and inherited
@@ -314,7 +321,7 @@ def test_overrides_apply_and_validate():
     new = apply_overrides(sc, ["initial.mach=2.3", "seed=7", "wind.turbulence=moderate", "sim.t_max_s=60"])
     assert new.initial.mach == 2.3 and new.seed == 7 and new.wind.turbulence == "moderate"
     assert new.sim.t_max_s == 60.0
-    assert sc.initial.mach == 2.2  # the original is untouched (frozen)
+    assert sc.initial.mach == 2.5  # the original is untouched (frozen)
     assert new.source == "scenarios/nominal.toml" and new.overrides[0] == "initial.mach=2.3"
     assert apply_overrides(sc, ["initial.keas_kt=300"]).initial.mach is None
     sh = apply_overrides(sc, ["wind.shear.w20_kt=15", "wind.shear.from_rwy_deg=0"]).wind.shear

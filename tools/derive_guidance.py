@@ -210,7 +210,11 @@ SB_TAEM_MAXDRAG_DEG = 45.0
 PHI_HAC_DESIGN_DEG = 40.0   # bank on the final HAC radius in still air (limit 60: 20 deg margin)
 KEAS_TD_TARGET_KT = 195.0   # touchdown target (band 170-215, elevator authority needs > 175)
 E_GRID_RTG_FT = [0, 10000, 20000, 30000, 38000, 60000, 90000, 120000, 150000, 180000, 210000,
-                 240000, 270000, 300000, 330000, 360000, 390000, 420000]
+                 240000, 270000, 300000, 330000, 360000, 390000, 420000, 450000, 480000]
+# The reference glides start above every TAEM interface flown (nominal Mach 2.5 / 85,000 ft, dispersed
+# +5,000 ft), so that the energy lines extend past the longest range-to-go the guidance compares.
+H_GLIDE_START_FT = 95000.0
+MACH_GLIDE_START = 3.0
 G = 32.174
 
 
@@ -253,7 +257,7 @@ def ld_max_table(polar):
     return out
 
 
-def straight_glide(keas_sub, sb_sub, e_end, h0=None, mach0=None, gamma0=None, dt=0.1, alpha_margin=1.0):
+def straight_glide(keas_sub, sb_sub, e_end, h0=None, mach0=None, gamma0=None, dt=0.1, alpha_margin=0.0):
     """Wings-level glide from above the TAEM interface to E = e_end.
 
     Supersonic (Mach > 1) the HL-20 flies at its largest trimmable alpha less alpha_margin with the
@@ -263,10 +267,10 @@ def straight_glide(keas_sub, sb_sub, e_end, h0=None, mach0=None, gamma0=None, dt
     Returns lists (s_ft, h_ft, E_ft, qbar_psf, mach, keas)."""
     atm, gl, pr = _setup()
     from flightctl.state import GuidanceCommand
-    # start above the interface (Mach 2.5, 88,000 ft) so that the lines extend beyond it: the guidance
-    # compares energies at ranges longer than the nominal one (HAC side choice, dispersions)
-    h0 = 88000.0 if h0 is None else h0
-    mach0 = 2.5 if mach0 is None else mach0
+    # start above the interface (H_GLIDE_START_FT, MACH_GLIDE_START) so that the lines extend beyond
+    # it: the guidance compares energies at ranges longer than the nominal one (HAC side, dispersions)
+    h0 = H_GLIDE_START_FT if h0 is None else h0
+    mach0 = MACH_GLIDE_START if mach0 is None else mach0
     gamma0 = -6.0 if gamma0 is None else gamma0
     g = gl.Glider(gl.GliderParams(dt_s=dt))
     st = g.reset(x_rwy_ft=0.0, h_rwy_ft=h0, mach=mach0, gamma_deg=gamma0)

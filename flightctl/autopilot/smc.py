@@ -106,7 +106,7 @@ class SmcConfig:
     # above alpha_max the virtual pitch-rate command may only move alpha back, at k_alpha per s
     alpha_min_deg: float = -1.0
     alpha_max_deg: float = 30.0  # above NASA's 26 deg subsonic limiter: never acts in a normal flare (15-22 deg)
-    k_alpha: float = 1.0
+    k_alpha: float = 3.0  # 1/s; 1.0 let the seed-gust push-over reach alpha -15 deg at the 40-nmi interface's 185 s
     alpha_lead_s: float = 1.0  # protection acts on alpha predicted this far ahead (alpha + lead * q)
     rate_hz: float = 60.0
     # the onboard model (effectiveness per unit qbar, C_Nalpha, B_A's inverse) is looked up at

@@ -105,7 +105,10 @@ class AutolandGuidance:
             ff = -s.hdot_fps / g.tau_flare_s / G
             e_hd = hdot_ref - s.hdot_fps
             if dt > 0.0:
-                self.hd_int = _clamp(self.hd_int + e_hd * dt, -pr.HDOT_INT_MAX_FT, pr.HDOT_INT_MAX_FT)
+                # one-sided: the integral makes up a load-factor shortfall (sinking faster than the
+                # reference); a float above the reference must not wind it down, or the push-over it
+                # stores cancels the pull-up when the sink comes back (PID, light turbulence: 10 ft/s)
+                self.hd_int = _clamp(self.hd_int + e_hd * dt, 0.0, pr.HDOT_INT_MAX_FT)
             dnz = ff + pr.K_HDOT_FLARE * e_hd + pr.KI_HDOT_FLARE * self.hd_int
         else:
             hdot_ref = dhdx * vx

@@ -17,13 +17,13 @@ H_CG_TOUCHDOWN_FT = 6.7  # CG height with the main gear on the runway: aircraft/
 
 # ------------------------------------------------------------------ approach and landing
 X_AIM_OGS_FT = -6500.0  # OGS aim point (before the threshold)
-KEAS_OGS_KT = 300.0
+KEAS_OGS_KT = 307.0
 SB_NOM_OGS_DEG = 20.0
 R_PREFLARE_FT = 20000.0  # circular pull-up, ~0.4 g incremental at 300 KEAS
 GAMMA_IGS_DEG = 1.5
 X_AIM_IGS_FT = 1000.0
 H_FLARE_FT = 60.0
-SINK_TD_FPS = 2.5
+SINK_TD_FPS = 1.5
 V_FLARE_FPS = 370.0  # design ground speed in the flare (about 219 KEAS)
 H_GEAR_FT = 300.0
 SB_MAX_LANDING_DEG = 30.0  # wing-flap trim limit at alpha 12-18 deg (docs 2.3)
@@ -45,7 +45,7 @@ H_INT_MAX_FT_S = 1000.0
 K_HDOT_FLARE = 0.05
 KI_HDOT_FLARE = 0.05  # g per ft (integral of the flare sink-rate error)
 HDOT_INT_MAX_FT = 6.0
-DNZ_MAX_FLARE_DOWN_G = 0.15  # largest push-over in the flare
+DNZ_MAX_FLARE_DOWN_G = 0.05  # largest push-over in the flare
 NZ_FLARE_HOLD_MAX_G = 1.0
 H_FLARE_HOLD_FT = 8.0  # below this height above touchdown (CG 14.7 ft, in ground effect) the flare holds its last load factor
 K_HDOT_HOLD = 0.1  # g per ft/s of sink beyond the flare reference, added (upward only) during the hold
@@ -79,6 +79,7 @@ PREFINAL_TURN_DEG = 5.0
 
 K_HDOT_TAEM = 0.01  # g per ft/s
 K_H_TAEM = 0.001  # g per ft
+H_ERR_MAX_TAEM_FT = 2000.0  # bound of the altitude error in the TAEM vertical law
 DNZ_MAX_TAEM_G = 0.5
 DNZ_RATE_TAEM_GPS = 0.1
 QBAR_MIN_PSF = 150.0
@@ -109,28 +110,30 @@ KI_SB_E = 0.00002  # deg per ft*s
 K_SB_QBAR = 0.5  # deg per psf above QBAR_MAX_PSF
 
 STURN_MIN_RTG_FT = 120000.0
+HAC_SIDE_DEFICIT_WEIGHT = 2.0  # HAC side choice: an energy deficit counts twice an excess (excess can be dissipated)
 STURN_EXIT_FRACTION = 0.3
 STURN_MAX_HEADING_DEG = 80.0
 
-# Nominal TAEM interface (docs/guidance.md section 6): 22 nmi from the threshold, on the left of the
-# extended centreline ahead of the runway (bearing measured from the approach axis -x toward +y),
-# flying opposite to the landing direction: a ~180 deg turn on a left HAC.
-NOMINAL_TAEM_INTERFACE = dict(range_nmi=22.0, bearing_deg=-150.0, x_rwy_ft=115765.0, y_rwy_ft=-66837.0,
-                              h_rwy_ft=80000.0, psi_rwy_deg=180.0, mach=2.2, gamma_deg=-6.0)
+# Nominal TAEM interface (docs/guidance.md section 6): Mach 2.5 at 85,000 ft, 40 nmi from the threshold,
+# bearing 80 deg left of the approach axis (measured from the approach axis -x toward +y), heading
+# 94.3 deg from the runway direction (toward a point 60,000 ft before the threshold): a ~115 deg left
+# turn on the HAC.  Predicted ground track 286,000 ft (47 nmi).
+NOMINAL_TAEM_INTERFACE = dict(range_nmi=40.0, bearing_deg=-80.0, x_rwy_ft=-42204.0, y_rwy_ft=-239352.0,
+                              h_rwy_ft=85000.0, psi_rwy_deg=94.3, mach=2.5, gamma_deg=-6.0)
 
 # BEGIN GENERATED (tools/derive_guidance.py derive) -------------------------------------
 MACH_CN_MAX = (1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.8, 2.0, 2.2, 2.5, 3.0)
 CN_MAX_TRIM = (0.8126, 0.5534, 0.5313, 0.3782, 0.2874, 0.202, 0.1271, 0.1159, 0.1003, 0.1148, 0.1491, 0.2593)
 GAMMA_OGS_DEG = 20.0
 HAC_RF_FT = 13500.0
-HAC_K_FTPDEG2 = 0.068
-RTG_FT = (0.0, 10000.0, 20000.0, 30000.0, 38000.0, 60000.0, 90000.0, 120000.0, 150000.0, 180000.0, 210000.0, 240000.0, 270000.0, 300000.0, 330000.0, 360000.0, 390000.0, 420000.0)
-E_NOM_FT = (3984, 5410, 9525, 13710, 17115, 24230, 34316, 44425, 69039, 112004, 142113, 161497, 175306, 181845, 181845, 181845, 181845, 181845)
-E_STURN_DELTA_FT = (0, 0, 0, 0, 0, 15671, 35804, 68454, 73637, 73637, 73637, 73637, 73637, 73637, 73637, 73637, 73637, 73637)
-H_REF_FT = (0, 1274, 4914, 8553, 11465, 18996, 27445, 35699, 40881, 56217, 69347, 79294, 85841, 88000, 88000, 88000, 88000, 88000)
+HAC_K_FTPDEG2 = 0.072
+RTG_FT = (0.0, 10000.0, 20000.0, 30000.0, 38000.0, 60000.0, 90000.0, 120000.0, 150000.0, 180000.0, 210000.0, 240000.0, 270000.0, 300000.0, 330000.0, 360000.0, 390000.0, 420000.0, 450000.0, 480000.0)
+E_NOM_FT = (3984, 5410, 9525, 13710, 17115, 24231, 34300, 44933, 55635, 85523, 119817, 148799, 172513, 192049, 208688, 223673, 231416, 231416, 231416, 231416)
+E_STURN_DELTA_FT = (0, 0, 0, 0, 0, 17646, 27728, 53006, 74949, 74949, 74949, 74949, 74949, 74949, 74949, 74949, 74949, 74949, 74949, 74949)
+H_REF_FT = (0, 1274, 4914, 8553, 11465, 18993, 27489, 35531, 43786, 49635, 60012, 69018, 76812, 83423, 88872, 93158, 95000, 95000, 95000, 95000)
 SB_FINAL_DEG = 0.0
 KEAS_REF_H_FT = (5.0, 10.0, 20.0, 40.0, 80.0, 150.0, 300.0, 600.0, 1000.0, 1500.0, 2000.0, 2500.0)
-KEAS_REF_KT = (184.1, 191.6, 202.7, 218.5, 237.0, 267.9, 283.5, 294.5, 300.5, 300.0, 300.0, 299.9)
+KEAS_REF_KT = (185.3, 196.8, 212.9, 231.0, 252.0, 275.8, 290.8, 301.4, 306.1, 307.0, 307.1, 307.1)
 # END GENERATED ----------------------------------------------------------------------
 
 

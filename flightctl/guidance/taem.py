@@ -74,7 +74,7 @@ class TaemGuidance:
         for side in (1, -1):
             rtg, _ = self.predicted_rtg(s.x_rwy_ft, s.y_rwy_ft, side)
             de = e - pr.energy_nominal_ft(rtg)
-            cost = de if de > 0 else -3.0 * de
+            cost = de if de > 0 else -pr.HAC_SIDE_DEFICIT_WEIGHT * de
             if best_cost is None or cost < best_cost:
                 best, best_cost = side, cost
         return best
@@ -166,7 +166,11 @@ class TaemGuidance:
         h_ref, dhdr = pr.altitude_reference(rtg)
         self.h_ref_ft = h_ref
         hdot_ref = -dhdr * vg
-        dnz = pr.K_HDOT_TAEM * (hdot_ref - s.hdot_fps) + pr.K_H_TAEM * (h_ref - s.h_rwy_ft)
+        # the altitude error is bounded: a vehicle far above the profile (high energy close in) comes
+        # down at a bounded rate while the speedbrake takes the energy, instead of diving the excess
+        # into speed (glider: 28,000 ft of excess at the HAC turned into 370 psf and an undershoot)
+        herr = _clamp(h_ref - s.h_rwy_ft, -pr.H_ERR_MAX_TAEM_FT, pr.H_ERR_MAX_TAEM_FT)
+        dnz = pr.K_HDOT_TAEM * (hdot_ref - s.hdot_fps) + pr.K_H_TAEM * herr
         q = s.qbar_psf
         qdot = (q - self.q_prev) / dt if (dt > 0.0 and self.q_prev is not None) else 0.0
         self.q_prev = q
@@ -202,6 +206,10 @@ class TaemGuidance:
             sb = pr.SB_MAX_DEG
         else:
             sb_p = pr.SB_NOM_TAEM_DEG + pr.K_SB_E * de
+            if self.sb_int * de < 0.0:
+                # the energy error changed sign: drop the integral at once (wound up in a long excess it
+                # kept the speedbrake open while the vehicle went low - glider, 30 nmi interface)
+                self.sb_int = 0.0
             if 0.0 < sb_p + self.sb_int < pr.SB_MAX_DEG or (sb_p + self.sb_int) * de < 0.0:
                 self.sb_int = _clamp(self.sb_int + pr.KI_SB_E * de * dt, -pr.SB_MAX_DEG, pr.SB_MAX_DEG)
             sb = sb_p + self.sb_int
