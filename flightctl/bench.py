@@ -51,7 +51,7 @@ def _case(kind: str, scenario_name: str, seconds, overrides, controller_for_floo
     try:
         import scipy.optimize  # noqa: F401  (one-time imports are not part of a flight's cost)
 
-        from .loop import fly
+        from .loop import FlightConfig, fly
 
         sc = _scenario(scenario_name, seconds, overrides)
         if kind == "floor":
@@ -60,7 +60,8 @@ def _case(kind: str, scenario_name: str, seconds, overrides, controller_for_floo
             from .loop import initial_condition
             from .sim import SURFACES, Simulation
 
-            ref = fly(sc, _make_autopilot(controller_for_floor))
+            # the reference flight recorded at every physics step, so each step replays its surfaces
+            ref = fly(sc, _make_autopilot(controller_for_floor), config=FlightConfig(record_every=1))
             pos = np.stack([ref[f"{s}_pos_deg"] for s in SURFACES], axis=1).tolist()
             gear = (ref["gear_cmd_norm"] > 0.5).tolist()
             sim = Simulation(runway=sc.runway.id, rate_hz=sc.sim.rate_hz)

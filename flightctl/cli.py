@@ -4,8 +4,8 @@
       trim a wings-level glide and fly it open loop, printing the state;
   flightctl scenarios
       list the shipped scenarios with their descriptions;
-  flightctl fly SCENARIO --controller pid|smc --out DIR [--set key=value ...]
-      one closed-loop flight (needs the flight loop: see README, 'Status');
+  flightctl fly SCENARIO --controller pid|smc --out DIR [--set key=value ...] [--record-every N]
+      one closed-loop flight (rows every autopilot step, or every N physics steps);
   flightctl compare [SCENARIO ...] [--controllers smc,pid] [--out DIR] [--set k=v ...] [--jobs N]
       fly every scenario x controller pair and write DIR/report.html, report.md, metrics.csv/json;
   flightctl report RUN_DIR ... --out DIR
@@ -97,6 +97,21 @@ def make_autopilot(name: str):
     raise ValueError(f"--controller = {name!r}; allowed: pid, smc")
 
 
+def parse_record_every(text: str | None) -> int | None:
+    """``--record-every N``: a whole number >= 1 of physics steps per recorded row (None: the
+    default, one row per autopilot step)."""
+    if text is None:
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        n = None
+    if n is None or n < 1:
+        raise ValueError(f"--record-every = {text!r} is out of range: a whole number of physics steps >= 1 "
+                         "(1: every physics step; default: every autopilot step)")
+    return n
+
+
 def cmd_fly(args) -> int:
     from pathlib import Path
 
@@ -105,6 +120,7 @@ def cmd_fly(args) -> int:
     from .scenario import ScenarioError, apply_overrides, load_scenario
 
     try:
+        record_every = parse_record_every(args.record_every)
         scenario = load_scenario(args.scenario, known_runways=RUNWAYS)
         if args.set:
             scenario = apply_overrides(scenario, args.set, known_runways=RUNWAYS)
@@ -125,8 +141,8 @@ def cmd_fly(args) -> int:
         return _error(str(exc))
     from .loop import FlightConfig
 
-    result = fly(scenario, autopilot, config=FlightConfig(allocator=args.allocator), streamer=stream,
-                 stream_every=getattr(args, "rerun_every", 240))
+    result = fly(scenario, autopilot, config=FlightConfig(allocator=args.allocator, record_every=record_every),
+                 streamer=stream, stream_every=getattr(args, "rerun_every", 240))
     result.save(out)
     if stream is not None:
         stream.close(result)
@@ -232,6 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     f.add_argument("--allocator", choices=("nasa", "constrained"), default="nasa",
                    help="NASA TM-107580 mixer (default) or the constrained least-squares allocator")
+    f.add_argument("--record-every", metavar="N", default=None,
+                   help="record one row every N physics steps (1: every step; default: every autopilot step, 60 Hz)")
     f.set_defaults(func=cmd_fly)
     from . import viz_rerun
 

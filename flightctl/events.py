@@ -1,7 +1,10 @@
 """Flight events and end-of-run statuses (pure computation).
 
-The monitor is fed the vehicle state and the contact flags after every physics
-step. It reports:
+The monitor is fed the vehicle state and the contact flags after a physics step.
+The flight loop feeds it at every step at which ground contact is possible (some
+contact flag set, or the CG lower than the farthest contact point reaches, which
+includes ``GROUND_PROXIMITY_FT``), so touchdown and crash are found at their exact
+step, and at the recording rate otherwise (divergence). It reports:
   * touchdown: the first main-gear contact, with the sink rate, airspeed,
     position, attitude and heading error at that instant;
   * crashed: ground contact of anything but the gear (a structure point, or the
@@ -20,6 +23,7 @@ from dataclasses import dataclass, field
 from .state import VehicleState
 
 LANDED, CRASHED, DIVERGED, TIMEOUT, RUNNING = "landed", "crashed", "diverged", "timeout", "running"
+GROUND_PROXIMITY_FT = 3.0  # CG height below which a flight with the gear not down has crashed
 
 
 @dataclass(frozen=True)
@@ -104,7 +108,7 @@ class EventMonitor:
                     return self._end(CRASHED, f"main-gear contact at {td.sink_rate_fps:.1f} ft/s sink rate", st.t_s)
                 self.status = LANDED
                 return LANDED
-            if st.gear_pos_norm < 0.99 and st.h_rwy_ft < 3.0:
+            if st.gear_pos_norm < 0.99 and st.h_rwy_ft < GROUND_PROXIMITY_FT:
                 return self._end(CRASHED, "on the runway with the gear not down", st.t_s)
         if self.touchdown is None:
             if not lim.alpha_min_deg <= st.alpha_deg <= lim.alpha_max_deg:

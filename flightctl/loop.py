@@ -5,13 +5,26 @@ can run in parallel processes.
 
 Per physics step k (rate ``scenario.sim.rate_hz``, default 120 Hz), in order:
   1. sensors: the vehicle state after step k-1 (truth by default; :class:`Sensors`
-     is the place where noise and faults can be added);
-  2. guidance, when due at its own rate (TAEM 2 Hz, approach/landing 10 Hz;
-     zero-order hold in between);
-  3. autopilot, when due at its rate (50 Hz), then the allocator;
-  4. surface and gear commands written to JSBSim, winds and gusts driven;
-  5. JSBSim step k; the events monitor; the recorder (one row per physics step).
-So a command computed at step k reaches JSBSim in step k. The run stops at
+     is the place where noise and faults can be added), measured at the steps where
+     guidance or the autopilot runs;
+  2. guidance, at the steps it is due at its own rate (TAEM 2 Hz, approach/landing
+     10 Hz; zero-order hold in between);
+  3. autopilot, every ``ap_every`` steps (the physics rate's nearest whole divisor to
+     its rate: 60 Hz at 120 Hz for both autopilots), then the allocator; the surface
+     commands are written to JSBSim then, and held by it in between;
+  4. gear command written when it changes; steady wind once, log-law shear when the
+     height changes it, 1-cosine gusts every step while they can act, the imposed
+     angle of attack at its start and end;
+  5. the recorder: one row every ``record_every`` physics steps (default: every
+     autopilot step), the state and commands of step k;
+  6. JSBSim step k, then the state: the full state (``Simulation.read_state``) only at
+     the steps that need it (autopilot, guidance or recording step next), otherwise
+     just the height above the runway; and the events monitor at those steps and at
+     every step at which ground contact is possible (the CG lower than the farthest
+     contact point reaches, plus a margin), so touchdown and crash are found at their
+     exact physics step; divergence at the full-state steps.
+So a command computed at step k reaches JSBSim in step k, and guidance and autopilots see
+the same states at the same steps whatever the recording rate. The run stops at
 touchdown plus ``rollout_s``, on crash or divergence, or at ``t_max_s``.
 """
 
@@ -19,6 +32,7 @@ from __future__ import annotations
 
 import math
 import platform
+import struct
 import time
 from dataclasses import dataclass
 
@@ -26,12 +40,13 @@ import numpy as np
 
 from . import __version__
 from .allocation import SURFACE_ORDER, NasaMixer
-from .events import CRASHED, DIVERGED, LANDED, RUNNING, TIMEOUT, EventMonitor
+from .events import CRASHED, DIVERGED, GROUND_PROXIMITY_FT, LANDED, RUNNING, TIMEOUT, EventMonitor
 from .results import RunResult
 from .sim import InitialCondition, Simulation
 from .state import GuidanceCommand, VehicleState
 
 RAD2DEG = 180.0 / math.pi
+CONTACT_MARGIN_FT = 5.0  # contact flags read below (farthest contact point from the CG + this)
 BODY_FLAP_PITCH_GAIN = 1.0  # NASA TM-107580 as transcribed (see flightctl.allocation.NasaMixer)
 
 STATE_COLUMNS = (
@@ -57,7 +72,7 @@ class Sensors:
 @dataclass
 class FlightConfig:
     autopilot_rate_hz: float | None = None  # None: the autopilot's own rate_hz
-    record_every: int = 1  # record one row every N physics steps
+    record_every: int | None = None  # one row every N physics steps; None: every autopilot step
     allocator: str = "nasa"  # "nasa": TM-107580 mixer; "constrained": bounded least squares
 
 
@@ -103,21 +118,50 @@ def initial_condition(sim: Simulation, scenario) -> InitialCondition:
     return ic
 
 
+def _next_due_step(needs_update, k0: int, dt_s: float, k_max: int) -> int:
+    """The first physics step after ``k0`` at which ``needs_update(k dt_s)`` holds (``k_max + 1``
+    if none up to ``k_max``). Between two guidance updates ``needs_update`` is monotone in time
+    (a command is due once 1/rate has passed), so a doubling then a bisection finds the step in
+    a few calls instead of one call per physics step. ``k dt_s`` is the simulation's own clock
+    (:attr:`Simulation.t_s`), so the guidance sees the times it would have seen."""
+    lo, span = k0, 1
+    while True:
+        hi = k0 + span
+        if hi > k_max:
+            hi = k_max + 1
+            break
+        if needs_update(hi * dt_s):
+            break
+        lo, span = hi, 2 * span
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if needs_update(mid * dt_s):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
 def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, streamer=None, progress=None,
         stream_every: int = 240) -> RunResult:
     """Fly ``scenario`` with ``autopilot``; returns the run result (never raises on a
-    crash or divergence: the status says what happened and the data are kept)."""
+    crash or divergence: the status says what happened and the data are kept).
+    ``stream_every``: physics steps between two pushes to ``streamer``."""
     from .guidance import PHASE_NAMES, Guidance
     from .wind import WindField
 
     cfg = config or FlightConfig()
     ap_rate_req = cfg.autopilot_rate_hz or autopilot.rate_hz
+    rec_cfg = cfg.record_every
+    if rec_cfg is not None and (isinstance(rec_cfg, bool) or not isinstance(rec_cfg, int) or rec_cfg < 1):
+        raise ValueError(f"FlightConfig.record_every = {rec_cfg!r} is out of range: a whole number >= 1, "
+                         "or None for the autopilot's step")
     wall0 = time.perf_counter()
     sim = Simulation(runway=scenario.runway.id, rate_hz=scenario.sim.rate_hz)
     rwy_hdg = sim.runway.heading_true_deg
     ic = initial_condition(sim, scenario)
     truth = sim.initialize(ic)
-    # Atmosphere: steady wind (+ shear) each step, turbulence set once, seeded.
+    # Atmosphere: steady wind (+ shear) written when it changes, turbulence set once, seeded.
     wind = WindField.from_spec(scenario.wind, rwy_hdg)
     for prop, value in scenario.wind.turbulence_properties().items():
         sim[prop] = value
@@ -142,10 +186,12 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     mixer = make_allocator(cfg.allocator)
     conditioned = hasattr(mixer, "set_condition")
     rate = sim.rate_hz
+    dt_s = sim.dt_s
     # The autopilot runs every ap_every physics steps: its actual rate is rate / ap_every
     # (the nearest whole divisor of the physics rate to the requested one; recorded).
     ap_every = max(1, int(round(rate / ap_rate_req)))
     ap_dt = ap_every / rate
+    rec_every = ap_every if rec_cfg is None else rec_cfg
     vcmd = autopilot.step(meas, gcmd, ap_dt)
     if conditioned:
         mixer.reset(list(ic.surfaces_deg.get(s, 0.0) for s in SURFACE_ORDER))
@@ -154,106 +200,182 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     alloc = mixer.allocate(vcmd.pitch_deg, vcmd.roll_deg, vcmd.yaw_deg, vcmd.speedbrake_deg)
 
     n_max = int(math.ceil(scenario.sim.t_max_s * rate)) + 1
+    k_last = n_max - 1  # the last step the loop reaches (timeout)
     ctl_names = tuple(f"ctl_{n}" for n in autopilot.telemetry_names)
     names = STATE_COLUMNS + SURFACE_COLUMNS + ctl_names
-    n_rows = n_max // cfg.record_every + 2
-    buf = np.full((n_rows, len(names)), np.nan)
+    ncol = len(names)
+    # The recorder: rows packed as doubles straight into an uninitialised buffer (pages become
+    # resident only as rows are written), one row every rec_every physics steps.
+    buf = np.empty((k_last // rec_every + 2, ncol))
+    pack_row = struct.Struct(f"{ncol}d").pack_into
+    buf_bytes = memoryview(buf).cast("B")
+    row_bytes = 8 * ncol
+    stream_rows = max(1, stream_every // rec_every)
     ctl_vals = [0.0] * len(ctl_names)
     events: list[dict] = []
     monitor = EventMonitor()
-    last_phase = -1
-    alpha_active_prev = False
-    gust_active_prev = [False] * len(gusts)
+    phase_name = PHASE_NAMES
+    last_phase = gcmd.phase
+    events.append({"t_s": 0.0, "kind": "phase", "text": f"phase {phase_name[last_phase]}"})
+    # Guidance is called at the steps it is due (zero-order hold in between).
+    needs_update = getattr(guid, "needs_update", None)
+
+    def next_guidance_step(k0: int) -> int:
+        return k0 + 1 if needs_update is None else _next_due_step(needs_update, k0, dt_s, k_last)
+
+    k_guid = 0 if needs_update is None else next_guidance_step(0)
+    gear_down = gcmd.gear_down
+    sim.set_gear(gear_down)
+    shear = wind.shear is not None
+    wind_ne = None  # written at step 0, then when it changes (log-law shear: with the height)
+    if not shear:
+        sim.set("wind_north", wn)
+        sim.set("wind_east", we)
+    live_gusts = list(gusts)
+    gust_active_prev = {id(g): False for g in gusts}
+    gust_written = None
+    alpha_active = False
+    alpha_imposed = 0.0
+    # Ground contact can only happen with the CG within reach of a contact point; below this
+    # height every physics step reads the contact flags (5 ft above the reach covers the one
+    # step between JSBSim's ground reactions and its integration at any plausible sink rate).
+    h_contact_ft = max(sim.contact_reach_ft + CONTACT_MARGIN_FT, GROUND_PROXIMITY_FT)
+    no_contact = (False, False, False)
+    # hot-path bindings
+    sim_step, read_state, get_h, get_vt, contacts = sim.step, sim.read_state, sim.get_h_agl, sim.get_vt, sim.contacts
+    update = monitor.update
+    set_cmds, surface_positions, total_wind = sim.set_surface_commands, sim.surface_positions, sim.total_wind_ned_fps
+    ap_step_fn, telemetry, allocate = autopilot.step, autopilot.telemetry, mixer.allocate
+    measure = sensors.measure
+    rollout_s = scenario.sim.rollout_s
     t_touchdown = None
     row = 0
     k = 0
     status = RUNNING
     cmds = alloc.commands_deg
+    h = truth.h_rwy_ft
+    vt = truth.vtas_fps
+    tel_stale = True
     while True:
         t = k / rate
-        # 1-2. sensors and guidance (the guidance holds its command between its updates)
-        meas = sensors.measure(truth)
-        gcmd = guid.step(meas)
-        if gcmd.phase != last_phase:
-            events.append({"t_s": t, "kind": "phase", "text": f"phase {PHASE_NAMES[gcmd.phase]}"})
-            last_phase = gcmd.phase
-        # 3. autopilot and allocator at their rate
-        if k % ap_every == 0:
-            vcmd = autopilot.step(meas, gcmd, ap_dt)
-            if conditioned:
-                mixer.set_condition(meas.mach, meas.alpha_deg, meas.qbar_psf)
-            alloc = mixer.allocate(vcmd.pitch_deg, vcmd.roll_deg, vcmd.yaw_deg, vcmd.speedbrake_deg)
-            cmds = alloc.commands_deg
-            autopilot.telemetry(ctl_vals)  # internals change only when the autopilot steps
-        # 4. commands and atmosphere to JSBSim
-        sim.set_surface_commands(cmds)
-        sim.set_gear(gcmd.gear_down)
-        wn, we = wind.wind_ned_fps(truth.h_rwy_ft)
-        sim.set("wind_north", wn)
-        sim.set("wind_east", we)
-        gn = ge = gd = 0.0
-        for i, g in enumerate(gusts):
-            a, b, c = g.step(t, truth.h_rwy_ft, truth.vtas_fps)
-            gn += a
-            ge += b
-            gd += c
-            active = g.value_fps != 0.0
-            if active != gust_active_prev[i]:
-                events.append({"t_s": t, "kind": "gust_start" if active else "gust_end", "text": f"1-cosine gust {'start' if active else 'end'}"})
-                gust_active_prev[i] = active
-        if gusts:
-            sim.set("gust_north", gn)
-            sim.set("gust_east", ge)
-            sim.set("gust_down", gd)
-        alpha_active = False
-        alpha_imposed = 0.0
-        for ev in alpha_events:
-            if ev.active(t):
-                alpha_active, alpha_imposed = True, ev.alpha_deg
-        if alpha_active != alpha_active_prev:
-            sim.set("alpha_imposed", alpha_imposed)
-            sim.set("alpha_imposed_active", 1.0 if alpha_active else 0.0)
-            events.append({"t_s": t, "kind": "gust_start" if alpha_active else "gust_end",
-                           "text": f"imposed angle of attack {alpha_imposed:.0f} deg {'on' if alpha_active else 'off'}"})
-            alpha_active_prev = alpha_active
-        # 5. physics, events, record
-        if k % cfg.record_every == 0:
-            pos = sim.surface_positions()
-            buf[row] = (
-                t, gcmd.phase, truth.x_rwy_ft, truth.y_rwy_ft, truth.h_rwy_ft, truth.vx_rwy_fps, truth.vy_rwy_fps,
-                truth.hdot_fps, truth.keas_kt, truth.vtas_fps, truth.mach, truth.qbar_psf, truth.alpha_deg,
-                truth.beta_deg, truth.phi_deg, truth.theta_deg, truth.psi_deg, truth.psi_rwy_deg, truth.gamma_deg,
-                truth.p_rps * RAD2DEG, truth.q_rps * RAD2DEG, truth.r_rps * RAD2DEG, truth.nz_g, truth.ny_g,
+        ap_now = k % ap_every == 0
+        if ap_now or k == k_guid:
+            meas = measure(truth)
+            # 1-2. guidance, when due (it holds its command in between)
+            if k == k_guid:
+                gcmd = guid.step(meas)
+                k_guid = next_guidance_step(k)
+                if gcmd.phase != last_phase:
+                    events.append({"t_s": t, "kind": "phase", "text": f"phase {phase_name[gcmd.phase]}"})
+                    last_phase = gcmd.phase
+                if gcmd.gear_down != gear_down:
+                    gear_down = gcmd.gear_down
+                    sim.set_gear(gear_down)
+            # 3. autopilot and allocator at their rate; the surface commands written then
+            if ap_now:
+                vcmd = ap_step_fn(meas, gcmd, ap_dt)
+                if conditioned:
+                    mixer.set_condition(meas.mach, meas.alpha_deg, meas.qbar_psf)
+                alloc = allocate(vcmd.pitch_deg, vcmd.roll_deg, vcmd.yaw_deg, vcmd.speedbrake_deg)
+                cmds = alloc.commands_deg
+                set_cmds(cmds)
+                tel_stale = True
+        # 4. atmosphere to JSBSim, each value when it changes
+        if shear:
+            w = wind.wind_ned_fps(h)
+            if w != wind_ne:
+                wind_ne = w
+                sim.set("wind_north", w[0])
+                sim.set("wind_east", w[1])
+        if live_gusts:
+            gn = ge = gd = 0.0
+            for g in live_gusts:
+                a, b, c = g.step(t, h, vt)
+                gn += a
+                ge += b
+                gd += c
+                active = g.value_fps != 0.0
+                if active != gust_active_prev[id(g)]:
+                    events.append({"t_s": t, "kind": "gust_start" if active else "gust_end", "text": f"1-cosine gust {'start' if active else 'end'}"})
+                    gust_active_prev[id(g)] = active
+            gust = (gn, ge, gd)
+            if gust != gust_written:
+                gust_written = gust
+                sim.set("gust_north", gn)
+                sim.set("gust_east", ge)
+                sim.set("gust_down", gd)
+            # a gust over (triggered, past its duration) stays zero: no more steps for it
+            live_gusts = [g for g in live_gusts if g.t_trigger_s is None or t - g.t_trigger_s <= g.duration_s]
+        if alpha_events:
+            now_active = False
+            now_alpha = 0.0
+            for ev in alpha_events:
+                if ev.active(t):
+                    now_active, now_alpha = True, ev.alpha_deg
+            if now_active != alpha_active:
+                alpha_active, alpha_imposed = now_active, now_alpha
+                sim.set("alpha_imposed", alpha_imposed)
+                sim.set("alpha_imposed_active", 1.0 if alpha_active else 0.0)
+                events.append({"t_s": t, "kind": "gust_start" if alpha_active else "gust_end",
+                               "text": f"imposed angle of attack {alpha_imposed:.0f} deg {'on' if alpha_active else 'off'}"})
+        # 5. record (the state and commands of step k), physics, events
+        if k % rec_every == 0:
+            if tel_stale:
+                telemetry(ctl_vals)  # internals change only when the autopilot steps
+                tel_stale = False
+            s = truth
+            pack_row(
+                buf_bytes, row * row_bytes,
+                t, gcmd.phase, s.x_rwy_ft, s.y_rwy_ft, s.h_rwy_ft, s.vx_rwy_fps, s.vy_rwy_fps,
+                s.hdot_fps, s.keas_kt, s.vtas_fps, s.mach, s.qbar_psf, s.alpha_deg,
+                s.beta_deg, s.phi_deg, s.theta_deg, s.psi_deg, s.psi_rwy_deg, s.gamma_deg,
+                s.p_rps * RAD2DEG, s.q_rps * RAD2DEG, s.r_rps * RAD2DEG, s.nz_g, s.ny_g,
                 gcmd.nz_cmd_g, gcmd.phi_cmd_deg, gcmd.r_cmd_dps, gcmd.speedbrake_cmd_deg,
-                1.0 if gcmd.gear_down else 0.0, truth.gear_pos_norm,
+                1.0 if gcmd.gear_down else 0.0, s.gear_pos_norm,
                 vcmd.pitch_deg, vcmd.roll_deg, vcmd.yaw_deg, vcmd.speedbrake_deg,
-                sim.get("total_wind_north"), sim.get("total_wind_east"), sim.get("total_wind_down"),
-                1.0 if alpha_active else 0.0, alpha_imposed, *cmds, *pos, *ctl_vals,
+                *total_wind(), 1.0 if alpha_active else 0.0, alpha_imposed, *cmds, *surface_positions(), *ctl_vals,
             )
             row += 1
-            if streamer is not None and row % stream_every == 0:
-                streamer.push({n: buf[row - stream_every:row, j] for j, n in enumerate(names)})
-        if k >= n_max - 1:
+            if streamer is not None and row % stream_rows == 0:
+                streamer.push({n: buf[row - stream_rows:row, j] for j, n in enumerate(names)})
+        if k >= k_last:
             status = TIMEOUT
             break
-        sim.step()
+        sim_step()
         k += 1
-        sim.read_state(truth)
-        status = monitor.update(truth, *sim.contacts())
+        # The full state when a consumer needs it at this step (autopilot, guidance, recorder);
+        # otherwise only the height, and the contact flags once the CG is within their reach.
+        fresh = k % ap_every == 0 or k == k_guid or k % rec_every == 0
+        if fresh:
+            read_state(truth)
+            h = truth.h_rwy_ft
+            vt = truth.vtas_fps
+            status = update(truth, *(contacts() if h < h_contact_ft else no_contact))
+        else:
+            h = get_h()
+            if live_gusts:
+                vt = get_vt()
+            if h < h_contact_ft:
+                c = contacts()
+                if c[0] or c[1] or c[2] or h < GROUND_PROXIMITY_FT:
+                    read_state(truth)
+                    status = update(truth, *c)
         if progress is not None and k % 1200 == 0:
             progress(k / rate)
-        if status == LANDED and t_touchdown is None:
-            t_touchdown = truth.t_s
-            td = monitor.touchdown
-            events.append({"t_s": t_touchdown, "kind": "touchdown",
-                           "text": f"touchdown {td.sink_rate_fps:.2f} ft/s, {td.keas_kt:.1f} KEAS, x {td.x_rwy_ft:.0f} ft, y {td.y_rwy_ft:.1f} ft"})
-        if status in (CRASHED, DIVERGED):
-            break
-        if t_touchdown is not None and truth.t_s - t_touchdown >= scenario.sim.rollout_s:
-            break
+        if status != RUNNING:
+            if status == LANDED and t_touchdown is None:
+                t_touchdown = monitor.touchdown.t_s
+                td = monitor.touchdown
+                events.append({"t_s": t_touchdown, "kind": "touchdown",
+                               "text": f"touchdown {td.sink_rate_fps:.2f} ft/s, {td.keas_kt:.1f} KEAS, x {td.x_rwy_ft:.0f} ft, y {td.y_rwy_ft:.1f} ft"})
+            if status in (CRASHED, DIVERGED):
+                break
+            if t_touchdown is not None and sim.t_s - t_touchdown >= rollout_s:
+                break
     if status == RUNNING:
         status = TIMEOUT
     # the final state
+    del buf_bytes
     buf = buf[:row]
     columns = {n: buf[:, j].copy() for j, n in enumerate(names)}
     events.append({"t_s": float(k / rate), "kind": "status", "text": f"{status}{': ' + monitor.reason if monitor.reason else ''}"})
@@ -273,6 +395,7 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
             "seed": scenario.seed,
             "physics_rate_hz": rate,
             "autopilot_rate_hz": rate / ap_every,
+            "record_rate_hz": rate / rec_every,
             "allocator": cfg.allocator,
             "guidance_rates_hz": {"taem": getattr(guid, "taem_rate_hz", None), "approach_landing": getattr(guid, "al_rate_hz", None)},
             "flightctl": __version__,
@@ -295,7 +418,7 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     except Exception as exc:  # metrics must never lose a flight
         summary["metrics"] = {"error": str(exc)}
     if streamer is not None:
-        tail = row % stream_every
+        tail = row % stream_rows
         if tail:
             streamer.push({n: buf[row - tail:row, j] for j, n in enumerate(names)})
     return result

@@ -1,8 +1,9 @@
 """Run results: time-indexed channels plus metadata, saved as Parquet and JSON.
 
 A run directory holds
-  timeseries.parquet  one row per recorded physics step; every column float64
-                      except ``phase`` (string, the guidance phase name);
+  timeseries.parquet  one row per recorded physics step (every autopilot step by
+                      default; the rate is ``metadata.record_rate_hz`` in the summary);
+                      every column float64 except ``phase`` (string, the guidance phase name);
   summary.json        status, touchdown conditions, tracking errors, events
                       and metadata (scenario, controller, seed, versions).
 

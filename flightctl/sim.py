@@ -16,13 +16,15 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import jsbsim
+import numpy as np
 
 from . import AIRCRAFT_DIR
-from .runway import DEG, Runway, RunwayFrame, get_runway, wrap_deg
+from .runway import DEG, Runway, RunwayFrame, get_runway
 from .state import VehicleState
 
 # The seven surfaces and NASA's position limits, deg (flaps + trailing edge down, rudder + trailing
@@ -106,6 +108,12 @@ PROPERTY_CATALOG: dict[str, tuple[str, str, str]] = {
     "randomseed": ("simulation/randomseed", "-", "JSBSim random seed (turbulence)"),
     **{f"wow{i}": (f"gear/unit[{i}]/WOW", "0/1", f"contact {i} on the ground") for i in range(9)},
 }
+
+
+# the catalog keys read_state reads, in its order (MAIN_GEAR_UNITS' WOW last)
+_STATE_KEYS = ("lat", "lon", "h_sl", "v_north", "v_east", "v_down", "h_agl", "psi", "vt", "ve", "mach", "qbar",
+               "alpha", "beta", "phi", "theta", "gamma", "p", "q", "r", "mass", "fbz", "fby", "gear_pos",
+               "wow1", "wow2")
 
 
 class SimulationError(RuntimeError):
@@ -240,8 +248,30 @@ class Simulation:
         self._pos_get = tuple(n[f"{s}_pos"].get_double_value for s in SURFACES)
         self._cmd_get = tuple(n[f"{s}_cmd"].get_double_value for s in SURFACES)
         self._wow_get = tuple(n[f"wow{i}"].get_double_value for i in range(9))
+        # read_state's getters in the order it uses them (bound once: no look-ups per step)
+        self._state_get = tuple(n[k].get_double_value for k in _STATE_KEYS)
+        self.get_h_agl = n["h_agl"].get_double_value  # the one read between full state reads
+        self.get_vt = n["vt"].get_double_value
+        self._total_wind_get = tuple(n[k].get_double_value for k in ("total_wind_north", "total_wind_east", "total_wind_down"))
+        self._gear_set = n["gear_cmd"].set_double_value
+        self._gear_pos_get = n["gear_pos"].get_double_value
+        self._frame_state = self.frame.state
+        self._rwy_hdg = self.runway.heading_true_deg
+        self._contact_locations_in = self._read_contact_locations()
+        self.contact_reach_ft = math.inf  # set by run_ic (needs the CG)
         self.t_s = 0.0
         self.frame_count = 0
+
+    def _read_contact_locations(self) -> tuple[tuple[float, float, float], ...]:
+        """Structural-frame locations (in) of every contact point (gear units and structure)."""
+        gr = self.fdm.get_ground_reactions()
+        out = []
+        with warnings.catch_warnings():  # JSBSim's Python binding returns numpy.matrix columns
+            warnings.simplefilter("ignore", PendingDeprecationWarning)
+            for i in range(gr.get_num_gear_units()):
+                loc = np.asarray(gr.get_gear_unit(i).get_location(), dtype=float).ravel()
+                out.append((float(loc[0]), float(loc[1]), float(loc[2])))
+        return tuple(out)
 
     # ------------------------------------------------------------ properties
     def __getitem__(self, prop: str) -> float:
@@ -310,6 +340,11 @@ class Simulation:
         self.fdm.set_sim_time(0.0)
         self.t_s = 0.0
         self.frame_count = 0
+        # The farthest contact point (gear at full extension, structure points) from the CG, ft:
+        # no contact can touch the runway while the CG is higher than this above it.
+        f = self.fdm
+        cg = (f["inertia/cg-x-in"], f["inertia/cg-y-in"], f["inertia/cg-z-in"])
+        self.contact_reach_ft = max(math.dist(cg, loc) for loc in self._contact_locations_in) / 12.0
 
     # -------------------------------------------------------------- commands
     def set_surface_commands(self, cmds_deg) -> None:
@@ -331,7 +366,12 @@ class Simulation:
         return tuple(g() for g in self._cmd_get)
 
     def set_gear(self, down: bool) -> None:
-        self.nodes["gear_cmd"].set_double_value(1.0 if down else 0.0)
+        self._gear_set(1.0 if down else 0.0)
+
+    def total_wind_ned_fps(self) -> tuple[float, float, float]:
+        """Steady wind + gust + turbulence at the vehicle (NED, ft/s), as of JSBSim's last step."""
+        g = self._total_wind_get
+        return (g[0](), g[1](), g[2]())
 
     # ------------------------------------------------------------------ step
     def step(self) -> bool:
@@ -344,37 +384,42 @@ class Simulation:
     # ----------------------------------------------------------------- state
     def read_state(self, st: VehicleState) -> VehicleState:
         """Fill ``st`` in place from JSBSim (frames and units: flightctl.state)."""
-        g = self._get
-        x, y, vx, vy, hdot, conv = self.frame.state(g["lat"](), g["lon"](), g["h_sl"](), g["v_north"](), g["v_east"](), g["v_down"]())
+        (g_lat, g_lon, g_hsl, g_vn, g_ve, g_vd, g_hagl, g_psi, g_vt, g_ve_kt, g_mach, g_qbar, g_alpha, g_beta,
+         g_phi, g_theta, g_gamma, g_p, g_q, g_r, g_mass, g_fbz, g_fby, g_gear, g_wow1, g_wow2) = self._state_get
+        x, y, vx, vy, hdot, conv = self._frame_state(g_lat(), g_lon(), g_hsl(), g_vn(), g_ve(), g_vd())
         st.t_s = self.t_s
         st.x_rwy_ft = x
         st.y_rwy_ft = y
-        st.h_rwy_ft = g["h_agl"]()
+        st.h_rwy_ft = g_hagl()
         st.vx_rwy_fps = vx
         st.vy_rwy_fps = vy
         st.hdot_fps = hdot
-        psi = g["psi"]()
+        psi = g_psi()
         st.psi_deg = psi
-        st.psi_rwy_deg = wrap_deg(psi - conv - self.runway.heading_true_deg)
-        st.vtas_fps = g["vt"]()
+        # wrap_deg inlined: (-180, 180]
+        a = math.fmod(psi - conv - self._rwy_hdg + 180.0, 360.0)
+        if a <= 0.0:
+            a += 360.0
+        st.psi_rwy_deg = a - 180.0
+        st.vtas_fps = g_vt()
         st.vground_fps = math.hypot(vx, vy)
-        st.keas_kt = g["ve"]()
-        st.mach = g["mach"]()
-        st.qbar_psf = g["qbar"]()
-        st.alpha_deg = g["alpha"]()
-        st.beta_deg = g["beta"]()
-        st.phi_deg = g["phi"]()
-        st.theta_deg = g["theta"]()
-        st.gamma_deg = g["gamma"]()
-        st.p_rps = g["p"]()
-        st.q_rps = g["q"]()
-        st.r_rps = g["r"]()
-        weight = g["mass"]() * G0_FPS2
-        st.nz_g = -g["fbz"]() / weight
-        st.ny_g = g["fby"]() / weight
-        st.gear_pos_norm = g["gear_pos"]()
-        w = self._wow_get
-        st.wow = st.gear_pos_norm > 0.99 and (w[1]() > 0.5 or w[2]() > 0.5)
+        st.keas_kt = g_ve_kt()
+        st.mach = g_mach()
+        st.qbar_psf = g_qbar()
+        st.alpha_deg = g_alpha()
+        st.beta_deg = g_beta()
+        st.phi_deg = g_phi()
+        st.theta_deg = g_theta()
+        st.gamma_deg = g_gamma()
+        st.p_rps = g_p()
+        st.q_rps = g_q()
+        st.r_rps = g_r()
+        weight = g_mass() * G0_FPS2
+        st.nz_g = -g_fbz() / weight
+        st.ny_g = g_fby() / weight
+        gear = g_gear()
+        st.gear_pos_norm = gear
+        st.wow = gear > 0.99 and (g_wow1() > 0.5 or g_wow2() > 0.5)
         return st
 
     def contacts(self) -> tuple[bool, bool, bool]:
@@ -385,7 +430,7 @@ class Simulation:
         the gear down.
         """
         w = self._wow_get
-        down = self._get["gear_pos"]() > 0.99
+        down = self._gear_pos_get() > 0.99
         # structure points are units 3-8 (STRUCTURE_UNITS); summed, since each WOW is 0 or 1
         structure = w[3]() + w[4]() + w[5]() + w[6]() + w[7]() + w[8]() > 0.5
         return (

@@ -11,7 +11,7 @@ import pytest
 
 from flightctl.autopilot.pid import PidAutopilot
 from flightctl.autopilot.smc import SmcAutopilot
-from flightctl.loop import fly
+from flightctl.loop import FlightConfig, fly
 from flightctl.runway import RUNWAYS
 from flightctl.scenario import apply_overrides, list_scenarios, load_scenario
 from flightctl.wind import log_law_wind_fps
@@ -34,7 +34,8 @@ def test_every_shipped_scenario_flies_with_floating_point_errors_raised(name, co
     with np.errstate(all="raise"):
         r = fly(_sc(name, *sets, "sim.t_max_s=4.0"), AUTOPILOTS[controller]())
     assert r.status == "timeout", (name, controller, r.summary["reason"])
-    assert len(r) == int(4.0 * 120) + 1
+    assert r.summary["metadata"]["record_rate_hz"] == 60.0  # default: one row per autopilot step
+    assert len(r) == int(4.0 * 60) + 1
     for col in ("h_rwy_ft", "alpha_deg", "nz_g", "phi_deg", "left_wing_flap_pos_deg"):
         assert np.all(np.isfinite(r[col])), (name, col)
     if name == "seed-gust":  # the imposed angle shows in the time series from the gust's start
@@ -46,7 +47,8 @@ def test_every_shipped_scenario_flies_with_floating_point_errors_raised(name, co
 def test_cosine_gust_matches_its_closed_form_at_the_vehicle():
     """MIL-F-8785C 1-cosine gust v = vm/2 (1 - cos(pi t / T)), T = dm / V at the trigger: JSBSim's total
     wind at the vehicle (down component, updraft negative) follows it (calm air otherwise)."""
-    r = fly(_sc("cosine-vertical", "events.0.t_start_s=1.0", "sim.t_max_s=6.0"), SmcAutopilot())
+    r = fly(_sc("cosine-vertical", "events.0.t_start_s=1.0", "sim.t_max_s=6.0"), SmcAutopilot(),
+            config=FlightConfig(record_every=1))  # every physics step: the gust is driven per step
     t, wd = r["t_s"], r["wind_down_fps"]
     k0 = int(np.argmax(t >= 1.0))
     T = 800.0 / r["vtas_fps"][k0 - 1]
@@ -65,7 +67,7 @@ def test_log_law_shear_at_the_vehicle():
     """Terminal-phase log law u(h) = W20 ln(h/z0)/ln(20/z0), z0 = 0.15 ft, driven each step."""
     sets = ["initial.x_rwy_ft=-9000.0", "initial.y_rwy_ft=0.0", "initial.h_rwy_ft=1000.0", "initial.psi_rwy_deg=0.0",
             "initial.keas_kt=250.0", "initial.gamma_deg=-8.0", "sim.t_max_s=4.0"]
-    r = fly(_sc("windshear", *sets), SmcAutopilot())
+    r = fly(_sc("windshear", *sets), SmcAutopilot(), config=FlightConfig(record_every=1))
     speed = np.hypot(r["wind_north_fps"], r["wind_east_fps"])
     w20 = 20.0 * 6076.11548556 / 3600.0
     h_prev = np.concatenate([[r["h_rwy_ft"][0]], r["h_rwy_ft"][:-1]])
