@@ -46,6 +46,8 @@ LIMITS_DEG = (
     (-30.0, 30.0),
 )
 VIRTUAL_LIMIT_DEG = 30.0
+# the limits by name, for the mixer's written-out clamps (one definition: LIMITS_DEG)
+(_WF_LO, _WF_HI), _, (_UB_LO, _UB_HI), _, (_LB_LO, _LB_HI), _, (_RU_LO, _RU_HI) = LIMITS_DEG
 SURFACE_RATE_LIMIT_DPS = 30.0  # every surface's actuator rate limit (aircraft/hl20/README.md)
 ELEVATOR_WING_FLAP_SPAN_DEG = 15.0
 
@@ -90,35 +92,43 @@ class NasaMixer:
         self.result = AllocationResult([0.0] * 7, [False] * 7)
 
     def allocate(self, pitch_deg: float, roll_deg: float, yaw_deg: float, speedbrake_deg: float) -> AllocationResult:
+        # (the hot path: the clamps of _clamp and speedbrake_flaps written out, same arithmetic)
         lim = VIRTUAL_LIMIT_DEG
-        de = _clamp(pitch_deg, -lim, lim)
-        da = _clamp(roll_deg, -lim, lim)
-        dr = _clamp(yaw_deg, -lim, lim)
-        sb = _clamp(speedbrake_deg, 0.0, 60.0)
+        de = -lim if pitch_deg < -lim else lim if pitch_deg > lim else pitch_deg
+        da = -lim if roll_deg < -lim else lim if roll_deg > lim else roll_deg
+        dr = -lim if yaw_deg < -lim else lim if yaw_deg > lim else yaw_deg
+        sb = 0.0 if speedbrake_deg < 0.0 else 60.0 if speedbrake_deg > 60.0 else speedbrake_deg
         # Speedbrake authority reduced by the aileron in use.
         sb = min(sb, 60.0 - abs(da))
-        upper, lower = speedbrake_flaps(sb)
+        # speedbrake_flaps(sb): upper -sb/3 up to 15 deg, 10 - sb above; lower sb
+        sbc = min(max(sb, 0.0), 60.0)
+        upper = max(-sbc / 3.0 if sbc <= 15.0 else 10.0 - sbc, -60.0)
+        lower = sbc
         # Elevator on the wing flaps; beyond +/-15 deg the body flaps add the excess.
         span = ELEVATOR_WING_FLAP_SPAN_DEG
-        wing = de
-        excess = (de - _clamp(de, -span, span)) * self.body_flap_pitch_gain
+        excess = (de - (-span if de < -span else span if de > span else de)) * self.body_flap_pitch_gain
         if excess < 0.0:  # nose up (trailing edge up): upper flaps deflect further up
             upper += excess
         elif excess > 0.0:  # nose down: lower flaps deflect further down
             lower += excess
-        raw = (
-            wing,
-            wing,
-            upper + da,
-            upper - da,
-            lower + da,
-            lower - da,
-            dr,
-        )
         cmds = self.result.commands_deg
         sat = self.result.saturated
-        for i, (value, (lo, hi)) in enumerate(zip(raw, LIMITS_DEG)):
-            c = _clamp(value, lo, hi)
-            cmds[i] = c
-            sat[i] = c != value
+        # clamped to each surface's limits (LIMITS_DEG), saturation flagged
+        c = _WF_LO if de < _WF_LO else _WF_HI if de > _WF_HI else de
+        cmds[0] = cmds[1] = c
+        sat[0] = sat[1] = c != de
+        v = upper + da
+        c = _UB_LO if v < _UB_LO else _UB_HI if v > _UB_HI else v
+        cmds[2], sat[2] = c, c != v
+        v = upper - da
+        c = _UB_LO if v < _UB_LO else _UB_HI if v > _UB_HI else v
+        cmds[3], sat[3] = c, c != v
+        v = lower + da
+        c = _LB_LO if v < _LB_LO else _LB_HI if v > _LB_HI else v
+        cmds[4], sat[4] = c, c != v
+        v = lower - da
+        c = _LB_LO if v < _LB_LO else _LB_HI if v > _LB_HI else v
+        cmds[5], sat[5] = c, c != v
+        c = _RU_LO if dr < _RU_LO else _RU_HI if dr > _RU_HI else dr
+        cmds[6], sat[6] = c, c != dr
         return self.result

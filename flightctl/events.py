@@ -110,13 +110,16 @@ class EventMonitor:
                 return LANDED
             if st.gear_pos_norm < 0.99 and st.h_rwy_ft < GROUND_PROXIMITY_FT:
                 return self._end(CRASHED, "on the runway with the gear not down", st.t_s)
-        if self.touchdown is None:
+            # in the envelope (the state is finite here, so one comparison chain decides)
+            rm = lim.rate_max_rps
+            if (lim.alpha_min_deg <= st.alpha_deg <= lim.alpha_max_deg and abs(st.beta_deg) <= lim.beta_max_deg
+                    and not st.mach > lim.mach_max and abs(st.p_rps) <= rm and abs(st.q_rps) <= rm and abs(st.r_rps) <= rm):
+                return self.status
             if not lim.alpha_min_deg <= st.alpha_deg <= lim.alpha_max_deg:
                 return self._end(DIVERGED, f"alpha {st.alpha_deg:.1f} deg outside [{lim.alpha_min_deg}, {lim.alpha_max_deg}]", st.t_s)
             if abs(st.beta_deg) > lim.beta_max_deg:
                 return self._end(DIVERGED, f"sideslip {st.beta_deg:.1f} deg beyond {lim.beta_max_deg}", st.t_s)
             if st.mach > lim.mach_max:
                 return self._end(DIVERGED, f"Mach {st.mach:.2f} beyond {lim.mach_max}", st.t_s)
-            if max(abs(st.p_rps), abs(st.q_rps), abs(st.r_rps)) > lim.rate_max_rps:
-                return self._end(DIVERGED, f"body rate beyond {lim.rate_max_rps} rad/s", st.t_s)
+            return self._end(DIVERGED, f"body rate beyond {lim.rate_max_rps} rad/s", st.t_s)
         return self.status

@@ -87,3 +87,32 @@ def test_structure_contact_is_a_crash():
     mon = EventMonitor()
     st = VehicleState(h_rwy_ft=3.0, vtas_fps=300.0, gear_pos_norm=1.0)
     assert mon.update(st, False, False, True) == CRASHED
+
+
+@pytest.mark.parametrize("field, value, reason", [
+    ("alpha_deg", 46.0, "alpha 46.0 deg outside"),
+    ("alpha_deg", -16.0, "alpha -16.0 deg outside"),
+    ("beta_deg", -26.0, "sideslip -26.0 deg beyond"),
+    ("mach", 4.6, "Mach 4.60 beyond"),
+    ("q_rps", -3.1, "body rate beyond 3.0 rad/s"),
+    ("r_rps", 3.1, "body rate beyond 3.0 rad/s"),
+])
+def test_each_envelope_bound_diverges_with_its_reason(field, value, reason):
+    """EnvelopeLimits: alpha [-15, 45] deg, |beta| <= 25 deg, Mach <= 4.5, body rates <= 3 rad/s;
+    just inside every bound the flight goes on."""
+    base = dict(h_rwy_ft=5000.0, vtas_fps=600.0, alpha_deg=44.9, beta_deg=24.9, mach=4.49, p_rps=2.99, q_rps=-2.99,
+                r_rps=2.99, gear_pos_norm=0.0)
+    assert EventMonitor().update(VehicleState(**base), False, False, False) == RUNNING
+    mon = EventMonitor()
+    assert mon.update(VehicleState(**{**base, field: value}), False, False, False) == DIVERGED
+    assert mon.reason.startswith(reason), mon.reason
+
+
+def test_after_touchdown_only_ground_conditions_end_the_run():
+    """Once landed, the envelope no longer applies (rollout at high alpha or rates is no divergence);
+    the CG below the runway still is a crash."""
+    mon = EventMonitor()
+    st = VehicleState(h_rwy_ft=6.7, vtas_fps=300.0, gear_pos_norm=1.0, hdot_fps=-3.0)
+    assert mon.update(st, True, False, False) == LANDED
+    assert mon.update(VehicleState(h_rwy_ft=6.0, vtas_fps=300.0, gear_pos_norm=1.0, alpha_deg=50.0), True, True, False) == LANDED
+    assert mon.update(VehicleState(h_rwy_ft=-2.5, vtas_fps=300.0, gear_pos_norm=1.0), True, True, False) == CRASHED

@@ -114,6 +114,10 @@ class PidSchedule:
             self.gains_hat[k] = v
         self._rows = tuple(self.gains_hat[k] for k in GAIN_KEYS)
         self._scaled = tuple(k not in self.unscaled for k in GAIN_KEYS)
+        # per Mach segment: the gains at its start and their differences to its end (the same
+        # subtraction as row[i + 1] - row[i]), so interpolating is one multiply-add per gain
+        self._seg_tables = tuple((tuple(r[i] for r in self._rows), tuple(r[i + 1] - r[i] for r in self._rows))
+                                 for i in range(len(self.mach) - 1))
         self.points = tuple(doc.get("points", ()))
         self.tt_mach = tuple(float(x) for x in tt["mach"])
         self.tt_alpha = tuple(float(x) for x in tt["alpha_deg"])
@@ -128,11 +132,16 @@ class PidSchedule:
         """Scheduled gains in GAIN_KEYS order written into ``out`` (no allocation)."""
         i, f = _seg(self.mach, mach)
         qlo, qhi = self.qbar_clamp_psf
-        scale = self.qbar_ref_psf / _clamp(qbar_psf, qlo, qhi)
-        single = len(self.mach) == 1
-        for n, row in enumerate(self._rows):
-            k = row[0] if single else row[i] + f * (row[i + 1] - row[i])
-            out[n] = k * scale if self._scaled[n] else k
+        scale = self.qbar_ref_psf / (qlo if qbar_psf < qlo else qhi if qbar_psf > qhi else qbar_psf)
+        scaled = self._scaled
+        if not self._seg_tables:  # one design point
+            for n, row in enumerate(self._rows):
+                out[n] = row[0] * scale if scaled[n] else row[0]
+            return
+        a, d = self._seg_tables[i]
+        for n in range(len(a)):
+            k = a[n] + f * d[n]
+            out[n] = k * scale if scaled[n] else k
 
     def gains(self, mach: float, qbar_psf: float) -> dict[str, float]:
         out = [0.0] * len(GAIN_KEYS)
@@ -272,16 +281,21 @@ class PidAutopilot:
         kq, kn, ki, kphi, kp, kphii, kr, kb, kbi, kari = g
         # roll gains designed with the speedbrake closed: divided by the mixer's roll
         # effectiveness factor (twice the rolling moment per degree once the speedbrake is open)
-        f_roll = roll_effectiveness_factor(cmd.speedbrake_cmd_deg)
+        sb = cmd.speedbrake_cmd_deg  # roll_effectiveness_factor(sb), written out
+        sb = sb if sb > 0.0 else 0.0
+        x = (sb / 3.0 if sb <= 15.0 else sb - 10.0) / ROLL_AMPLITUDE_REF_DEG
+        f_roll = 1.0 + (x if x < 1.0 else 1.0)
         kphi /= f_roll
         kp /= f_roll
         kphii /= f_roll
         lim = VIRTUAL_LIMIT_DEG
+        nlim = -lim
         hold = state.wow  # integrators hold on the ground
 
         phi = state.phi_deg * D2R
         sphi, cphi = math.sin(phi), math.cos(phi)
-        tphi = _clamp(sphi / cphi if cphi > 1e-6 else TAN_PHI_MAX, -TAN_PHI_MAX, TAN_PHI_MAX)
+        tphi = sphi / cphi if cphi > 1e-6 else TAN_PHI_MAX
+        tphi = -TAN_PHI_MAX if tphi < -TAN_PHI_MAX else TAN_PHI_MAX if tphi > TAN_PHI_MAX else tphi
         sat = 0.0
 
         # pitch: Nz / pitch-rate blend with the trim integrator
@@ -298,11 +312,12 @@ class PidAutopilot:
         elif alpha_pred > ALPHA_MAX_DEG:
             protect = K_ALPHA_PITCH * (alpha_pred - ALPHA_MAX_DEG)
         u += protect
-        us = _clamp(u, -lim, lim)
+        us = nlim if u < nlim else lim if u > lim else u
         if us != u:
             sat += 1.0
         if not hold and protect == 0.0:
-            self.i_pitch = _clamp(self.i_pitch + (ki * e_nz + (us - u) / self.t_aw_s) * dt_s, -lim, lim)
+            i = self.i_pitch + (ki * e_nz + (us - u) / self.t_aw_s) * dt_s
+            self.i_pitch = nlim if i < nlim else lim if i > lim else i
         self.u_pitch = u
 
         # roll: bank-angle tracking with roll-rate damping
@@ -310,7 +325,7 @@ class PidAutopilot:
         e_phi = (e_phi + 180.0) % 360.0 - 180.0
         e_phi *= D2R
         u = kphi * e_phi - kp * (state.p_rps - self.p_ff) + self.i_roll
-        ur = _clamp(u, -lim, lim)
+        ur = nlim if u < nlim else lim if u > lim else u
         if ur != u:
             sat += 2.0
         if not hold:
@@ -318,29 +333,41 @@ class PidAutopilot:
             # reached the guidance's (no windup from the lag behind a commanded roll ramp);
             # back-calculation always
             e_int = 0.0 if self.ramping else e_phi
-            self.i_roll = _clamp(self.i_roll + (kphii * e_int + (ur - u) / self.t_aw_s) * dt_s, -lim, lim)
+            i = self.i_roll + (kphii * e_int + (ur - u) / self.t_aw_s) * dt_s
+            self.i_roll = nlim if i < nlim else lim if i > lim else i
         self.u_roll = u
 
         # yaw: yaw-rate tracking with turn coordination, sideslip feedback, interconnect
-        self.r_ref = self._r_ref(state, cmd)
+        # the yaw-rate reference (_r_ref), written out
+        v = state.vtas_fps if state.vtas_fps > V_MIN_FPS else V_MIN_FPS
+        a = state.alpha_deg
+        t_alpha = math.tan((-30.0 if a < -30.0 else 45.0 if a > 45.0 else a) * D2R)
+        self.r_ref = (cmd.r_cmd_dps * D2R + G0_FPS2 * math.sin(state.phi_deg * D2R) * math.cos(state.theta_deg * D2R) / v
+                      + state.p_rps * t_alpha)
         beta = state.beta_deg * D2R
         u = kr * (state.r_rps - self.r_ref) - kb * beta + self.i_yaw + kari * ur
-        uy = _clamp(u, -lim, lim)
+        uy = nlim if u < nlim else lim if u > lim else u
         if uy != u:
             sat += 4.0
         if not hold:
-            self.i_yaw = _clamp(self.i_yaw + (-kbi * beta + (uy - u) / self.t_aw_s) * dt_s, -lim, lim)
+            i = self.i_yaw + (-kbi * beta + (uy - u) / self.t_aw_s) * dt_s
+            self.i_yaw = nlim if i < nlim else lim if i > lim else i
         self.u_yaw = u
         self.sat = sat
 
         # command shaping (rate limits), used from the next step on (a reset is bumpless)
         dnz = self.nz_rate_gps * dt_s
-        self.nz_f += _clamp(cmd.nz_cmd_g - self.nz_f, -dnz, dnz)
+        e = cmd.nz_cmd_g - self.nz_f
+        self.nz_f += -dnz if e < -dnz else dnz if e > dnz else e
         # bank: first-order reference (time constant phi_tau_s) with a rate limit; its rate is
         # the roll-rate feed-forward, which thus fades out smoothly at the end of a roll
-        phi_c = _clamp(cmd.phi_cmd_deg, -self.phi_cmd_max_deg, self.phi_cmd_max_deg)
+        pm = self.phi_cmd_max_deg
+        phi_c = cmd.phi_cmd_deg
+        phi_c = -pm if phi_c < -pm else pm if phi_c > pm else phi_c
         e_ref = phi_c - self.phi_f
-        rate = _clamp(e_ref / self.phi_tau_s, -self.phi_rate_dps, self.phi_rate_dps)
+        rm = self.phi_rate_dps
+        rate = e_ref / self.phi_tau_s
+        rate = -rm if rate < -rm else rm if rate > rm else rate
         self.ramping = abs(e_ref) > PHI_SETTLED_DEG  # bank integrator paused while the reference moves
         dphi = rate * dt_s
         if abs(dphi) > abs(e_ref):

@@ -205,6 +205,12 @@ class SmcAutopilot:
         self.act = [0.0, 0.0, 0.0]  # modelled virtual deflections (pitch, roll, yaw), deg
         self._sched_every = max(1, int(round(self.cfg.rate_hz / self.cfg.schedule_hz)))
         self._sched_left = None
+        # constants of the step, from the frozen configuration (the same products as written in step)
+        self._k_cp = (c.iyy - c.izz) / c.ixx
+        self._k_cq = (c.izz - c.ixx) / c.iyy
+        self._k_cr = (c.ixx - c.iyy) / c.izz
+        self._pmax = c.p_c_max_dps * DEG
+        self._qmax = c.q_c_max_dps * DEG
 
     # ------------------------------------------------------------- helpers
     def _schedule(self, s: VehicleState, sb_deg: float) -> None:
@@ -214,8 +220,8 @@ class SmcAutopilot:
         b1 = m.virtual_b(s.mach, s.alpha_deg, sb_deg, 1.0)  # rows pdot,qdot,rdot; cols roll,pitch,yaw
         self._b1 = b1
         # B_A per unit qbar: the columns of the (regularised, still linear) inverse; rows roll,pitch,yaw
-        cols = (solve3(b1, 1.0, 0.0, 0.0), solve3(b1, 0.0, 1.0, 0.0), solve3(b1, 0.0, 0.0, 1.0))
-        self._binv1 = tuple(tuple(cols[j][i] for j in range(3)) for i in range(3))
+        c0, c1, c2 = solve3(b1, 1.0, 0.0, 0.0), solve3(b1, 0.0, 1.0, 0.0), solve3(b1, 0.0, 0.0, 1.0)
+        self._binv1 = ((c0[0], c1[0], c2[0]), (c0[1], c1[1], c2[1]), (c0[2], c1[2], c2[2]))
         self._sched_left = self._sched_every
 
     def _outer_matrix(self, s: VehicleState, sb_deg: float) -> tuple[float, float, float, float]:
@@ -263,13 +269,18 @@ class SmcAutopilot:
     trim_virtual_deg = (0.0, 0.0, 0.0)  # (pitch, roll, yaw) at reset; set by the loop if known
 
     def step(self, s: VehicleState, cmd: GuidanceCommand, dt_s: float) -> VirtualCommand:
+        # (the hot path: clamps and _outer_matrix written out, configuration constants bound once;
+        # the arithmetic is the same, operation for operation)
         c = self.cfg
         sb = cmd.speedbrake_cmd_deg
         self._sched_left -= 1
         if self._sched_left <= 0:
             self._schedule(s, sb)
         # ---------------------------------------------------------- outer loop
-        b_p, b_q, c21, c22 = self._outer_matrix(s, sb)
+        # _outer_matrix(s, sb)
+        b_q = max(s.qbar_psf, 1.0) * c.area_ft2 * self._cna / c.weight_lb
+        b_p = -b_q * math.tan(s.beta_deg * DEG) * math.cos(s.alpha_deg * DEG)
+        c21, c22 = 1.0, math.tan(s.theta_deg * DEG) * math.sin(s.phi_deg * DEG)
         self.b_q = b_q
         sig_nz = cmd.nz_cmd_g - s.nz_g
         sig_phi = (cmd.phi_cmd_deg - s.phi_deg) * DEG
@@ -282,45 +293,48 @@ class SmcAutopilot:
             det = -1e-6
         p_c = (c22 * a1 - b_q * a2) / det
         q_c = (-c21 * a1 + b_p * a2) / det
-        pmax, qmax = c.p_c_max_dps * DEG, c.q_c_max_dps * DEG
-        p_c = _clamp(p_c, -pmax, pmax)
-        q_c = _clamp(q_c, -qmax, qmax)
+        pmax, qmax = self._pmax, self._qmax
+        p_c = -pmax if p_c < -pmax else pmax if p_c > pmax else p_c
+        q_c = -qmax if q_c < -qmax else qmax if q_c > qmax else q_c
         # alpha protection: alpha_dot ~ q, so bound q_c by the rate that returns alpha inside
-        alpha_pred = s.alpha_deg + c.alpha_lead_s * s.q_rps / DEG
+        p_rps, q_rps, r_rps = s.p_rps, s.q_rps, s.r_rps
+        alpha_pred = s.alpha_deg + c.alpha_lead_s * q_rps / DEG
         if alpha_pred < c.alpha_min_deg:
             q_c = max(q_c, c.k_alpha * (c.alpha_min_deg - alpha_pred) * DEG)
         elif alpha_pred > c.alpha_max_deg:
             q_c = min(q_c, -c.k_alpha * (alpha_pred - c.alpha_max_deg) * DEG)
         self.p_c, self.q_c = p_c, q_c
         # known parts held over the next interval (8.51)
-        self.ch_nz.lam = b_p * s.p_rps + b_q * s.q_rps
-        self.ch_phi.lam = c21 * s.p_rps + c22 * s.q_rps
+        self.ch_nz.lam = b_p * p_rps + b_q * q_rps
+        self.ch_phi.lam = c21 * p_rps + c22 * q_rps
         # ---------------------------------------------------------- inner loop
         u = max(s.vtas_fps, 50.0)
         self.r_sas = G0_FPS2 / u * math.sin(s.phi_deg * DEG)
         r_tot = cmd.r_cmd_dps * DEG + self.r_sas
         self.r_tot = r_tot
-        sp = p_c - s.p_rps
-        sq = q_c - s.q_rps
-        sr = r_tot - s.r_rps
+        sp = p_c - p_rps
+        sq = q_c - q_rps
+        sr = r_tot - r_rps
         dp = self.ch_p.update(sp, dt_s)
         dq = self.ch_q.update(sq, dt_s)
         dr = self.ch_r.update(sr, dt_s)
-        cp = (c.iyy - c.izz) / c.ixx * s.q_rps * s.r_rps
-        cq = (c.izz - c.ixx) / c.iyy * s.p_rps * s.r_rps
-        cr = (c.ixx - c.iyy) / c.izz * s.p_rps * s.q_rps
+        cp = self._k_cp * q_rps * r_rps
+        cq = self._k_cq * p_rps * r_rps
+        cr = self._k_cr * p_rps * q_rps
         L_c = dp - cp + c.k_p * sp
         M_c = dq - cq + c.k_q * sq
         N_c = dr - cr + c.k_r * sr
         self.L_c, self.M_c, self.N_c = L_c, M_c, N_c
         # ---------------------------------------------------------- B_A (8.47)
         qbar = max(s.qbar_psf, 1.0)
-        bi = self._binv1
-        roll = (bi[0][0] * L_c + bi[0][1] * M_c + bi[0][2] * N_c) / qbar
-        pitch = (bi[1][0] * L_c + bi[1][1] * M_c + bi[1][2] * N_c) / qbar
-        yaw = (bi[2][0] * L_c + bi[2][1] * M_c + bi[2][2] * N_c) / qbar
+        (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = self._binv1
+        roll = (b00 * L_c + b01 * M_c + b02 * N_c) / qbar
+        pitch = (b10 * L_c + b11 * M_c + b12 * N_c) / qbar
+        yaw = (b20 * L_c + b21 * M_c + b22 * N_c) / qbar
         lim = VIRTUAL_LIMIT_DEG
-        pitch, roll, yaw = _clamp(pitch, -lim, lim), _clamp(roll, -lim, lim), _clamp(yaw, -lim, lim)
+        pitch = -lim if pitch < -lim else lim if pitch > lim else pitch
+        roll = -lim if roll < -lim else lim if roll > lim else roll
+        yaw = -lim if yaw < -lim else lim if yaw > lim else yaw
         # angular accelerations the surfaces deliver over the next interval, by the onboard
         # model of the actuators (eq. 8.43 lag plus the rate limit) and of the effectiveness:
         # the inner observers' known rate, so neither the actuators' lag nor a saturation is
@@ -328,14 +342,16 @@ class SmcAutopilot:
         act = self.act
         rmax = c.actuator_rate_dps * dt_s
         a = dt_s / (c.actuator_tau_s + dt_s)
-        for i, target in enumerate((pitch, roll, yaw)):
-            step = _clamp(a * (target - act[i]), -rmax, rmax)
-            act[i] += step
-        pa, ra, ya = act
-        b = self._b1
-        self.ch_p.lam = cp + qbar * (b[0][0] * ra + b[0][1] * pa + b[0][2] * ya)
-        self.ch_q.lam = cq + qbar * (b[1][0] * ra + b[1][1] * pa + b[1][2] * ya)
-        self.ch_r.lam = cr + qbar * (b[2][0] * ra + b[2][1] * pa + b[2][2] * ya)
+        d = a * (pitch - act[0])
+        pa = act[0] = act[0] + (-rmax if d < -rmax else rmax if d > rmax else d)
+        d = a * (roll - act[1])
+        ra = act[1] = act[1] + (-rmax if d < -rmax else rmax if d > rmax else d)
+        d = a * (yaw - act[2])
+        ya = act[2] = act[2] + (-rmax if d < -rmax else rmax if d > rmax else d)
+        (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = self._b1
+        self.ch_p.lam = cp + qbar * (b00 * ra + b01 * pa + b02 * ya)
+        self.ch_q.lam = cq + qbar * (b10 * ra + b11 * pa + b12 * ya)
+        self.ch_r.lam = cr + qbar * (b20 * ra + b21 * pa + b22 * ya)
         o = self.out
         o.pitch_deg, o.roll_deg, o.yaw_deg, o.speedbrake_deg = pitch, roll, yaw, sb
         return o
