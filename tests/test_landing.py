@@ -14,13 +14,13 @@ from flightctl.scenario import load_scenario
 # seed 1). Behaviour-preserving changes (speed-ups, refactoring) must reproduce it to round-off;
 # a deliberate change of the flight updates these numbers in the same commit.
 NOMINAL_SMC_TOUCHDOWN = {
-    "t_s": 324.09166666666664,
-    "sink_rate_fps": 4.1056065626112,
-    "keas_kt": 179.0432705180939,
-    "x_rwy_ft": 3367.791414240679,
-    "y_rwy_ft": -0.8041202481272194,
-    "phi_deg": 1.5146205976714657,
-    "beta_deg": 0.430165488135557,
+    "t_s": 323.9166666666667,
+    "sink_rate_fps": 4.283235001605007,
+    "keas_kt": 176.80470191683526,
+    "x_rwy_ft": 3317.198925359564,
+    "y_rwy_ft": -0.7948302771226281,
+    "phi_deg": 1.6589235022646447,
+    "beta_deg": 0.8210500942718884,
 }
 
 

@@ -92,15 +92,16 @@ class AutolandGuidance:
             # on the gear-height motion; released for good if the vehicle climbs
             if not self.holding:
                 self.holding = True
-                self.nz_hold = min(self.nz_hold, pr.NZ_FLARE_HOLD_MAX_G)
-            self.h_ref_ft, self.hdot_ref_fps = h, g.flare_hdot_ref_fps(h)
+                # never hold a push-over: entered from a float at 0.95 g the hold built 5-6 ft/s of sink
+                self.nz_hold = _clamp(self.nz_hold, pr.NZ_FLARE_HOLD_MIN_G, pr.NZ_FLARE_HOLD_MAX_G)
+            self.h_ref_ft, self.hdot_ref_fps = h, g.flare_hdot_ref_fps(h) - self._slow_sink_fps(s)
             # a gentle sink-rate correction on top of the held load factor (only ever upward, capped),
             # so that a downdraft in the last feet does not turn into a hard touchdown
             dn = pr.K_HDOT_HOLD * (self.hdot_ref_fps - s.hdot_fps)
             nz = self.nz_hold + _clamp(dn, 0.0, pr.DNZ_HOLD_MAX_G)
             return nz, self._lateral(s, h), self._speedbrake(s, h, dt), self.gear_down, self.phase
         if self.phase == PH_FLARE:
-            hdot_ref = g.flare_hdot_ref_fps(h)
+            hdot_ref = g.flare_hdot_ref_fps(h) - self._slow_sink_fps(s)
             h_ref = h
             ff = -s.hdot_fps / g.tau_flare_s / G
             e_hd = hdot_ref - s.hdot_fps
@@ -123,8 +124,10 @@ class AutolandGuidance:
         if self.phase == PH_OGS:  # airspeed protection on the steep glideslope
             upper = min(upper, max(pr.K_KEAS_MIN_AL * (s.keas_kt - pr.KEAS_MIN_AL_KT), -0.5))
         lower = -pr.DNZ_MAX_AL_G
-        if self.phase == PH_FLARE:  # never push over near the ground (balloons in gusts are ridden out)
-            lower = -pr.DNZ_MAX_FLARE_DOWN_G
+        if self.phase == PH_FLARE:
+            # a float (sinking slower than the reference) is ridden out with at most a gentle push-over;
+            # a balloon (climbing) is pushed back harder, or it costs the speed the touchdown needs
+            lower = -(pr.DNZ_MAX_FLARE_BALLOON_G if s.hdot_fps > 0.0 else pr.DNZ_MAX_FLARE_DOWN_G)
         dnz = _clamp(dnz, lower, upper)
         if dt > 0.0:
             lim = pr.DNZ_RATE_AL_GPS * dt
@@ -135,6 +138,14 @@ class AutolandGuidance:
         nz = _clamp(math.cos(gam) / cphi + dnz, pr.NZ_MIN_G, pr.NZ_MAX_G)
         self.nz_hold = nz
         return nz, self._lateral(s, h), self._speedbrake(s, h, dt), self.gear_down, self.phase
+
+    @staticmethod
+    def _slow_sink_fps(s) -> float:
+        """Extra sink accepted in the flare when slow: below KEAS_FLARE_FLOAT_KT the reference sink grows
+        by K_SINK_SLOW per kt (capped), trading float for speed so that a vehicle that tracks the flare
+        closely does not float down to the stall-side speed limit."""
+        dk = pr.KEAS_FLARE_FLOAT_KT - s.keas_kt
+        return 0.0 if dk <= 0.0 else min(pr.K_SINK_SLOW_FPS_PER_KT * dk, pr.SINK_SLOW_MAX_FPS)
 
     def _lateral(self, s, h):
         phi = -pr.K_Y_AL * (s.y_rwy_ft + pr.T_Y_AL_S * s.vy_rwy_fps)

@@ -24,6 +24,9 @@ GAMMA_IGS_DEG = 1.5
 X_AIM_IGS_FT = 1000.0
 H_FLARE_FT = 60.0
 SINK_TD_FPS = 1.5
+KEAS_FLARE_FLOAT_KT = 195.0  # below this EAS the flare accepts more sink (touchdown target 195 KEAS)
+K_SINK_SLOW_FPS_PER_KT = 0.07  # ft/s of extra reference sink per kt below it
+SINK_SLOW_MAX_FPS = 1.5  # at most (reference 3.0 ft/s: the Shuttle's flare target)
 V_FLARE_FPS = 370.0  # design ground speed in the flare (about 219 KEAS)
 H_GEAR_FT = 300.0
 SB_MAX_LANDING_DEG = 30.0  # wing-flap trim limit at alpha 12-18 deg (docs 2.3)
@@ -45,8 +48,10 @@ H_INT_MAX_FT_S = 1000.0
 K_HDOT_FLARE = 0.05
 KI_HDOT_FLARE = 0.05  # g per ft (integral of the flare sink-rate error)
 HDOT_INT_MAX_FT = 6.0
-DNZ_MAX_FLARE_DOWN_G = 0.05  # largest push-over in the flare
+DNZ_MAX_FLARE_DOWN_G = 0.05  # largest push-over in the flare while descending
+DNZ_MAX_FLARE_BALLOON_G = 0.15  # largest push-over in the flare while climbing (a balloon)
 NZ_FLARE_HOLD_MAX_G = 1.0
+NZ_FLARE_HOLD_MIN_G = 1.0  # the hold is the 1-g (constant flight-path) load factor: neither a pull nor a push
 H_FLARE_HOLD_FT = 8.0  # below this height above touchdown (CG 14.7 ft, in ground effect) the flare holds its last load factor
 K_HDOT_HOLD = 0.1  # g per ft/s of sink beyond the flare reference, added (upward only) during the hold
 DNZ_HOLD_MAX_G = 0.1  # cap of that correction
@@ -133,7 +138,7 @@ E_STURN_DELTA_FT = (0, 0, 0, 0, 0, 17646, 27728, 53006, 74949, 74949, 74949, 749
 H_REF_FT = (0, 1274, 4914, 8553, 11465, 18993, 27489, 35531, 43786, 49635, 60012, 69018, 76812, 83423, 88872, 93158, 95000, 95000, 95000, 95000)
 SB_FINAL_DEG = 0.0
 KEAS_REF_H_FT = (5.0, 10.0, 20.0, 40.0, 80.0, 150.0, 300.0, 600.0, 1000.0, 1500.0, 2000.0, 2500.0)
-KEAS_REF_KT = (185.3, 196.8, 212.9, 231.0, 252.0, 275.8, 290.8, 301.4, 306.1, 307.0, 307.1, 307.1)
+KEAS_REF_KT = (186.2, 196.8, 212.9, 231.0, 252.0, 275.8, 290.8, 301.4, 306.1, 307.0, 307.1, 307.1)
 # END GENERATED ----------------------------------------------------------------------
 
 
