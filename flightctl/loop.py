@@ -211,6 +211,13 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     buf_bytes = memoryview(buf).cast("B")
     row_bytes = 8 * ncol
     stream_rows = max(1, stream_every // rec_every)
+
+    def push_rows(a: int, b: int) -> None:
+        """Rows a..b-1 to the streamer: one 2-D block if it takes one, else a dict of columns."""
+        if hasattr(streamer, "push_block"):
+            streamer.push_block(buf[a:b], names)
+        else:
+            streamer.push({n: buf[a:b, j] for j, n in enumerate(names)})
     ctl_vals = [0.0] * len(ctl_names)
     events: list[dict] = []
     monitor = EventMonitor()
@@ -241,10 +248,18 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     # step between JSBSim's ground reactions and its integration at any plausible sink rate).
     h_contact_ft = max(sim.contact_reach_ft + CONTACT_MARGIN_FT, GROUND_PROXIMITY_FT)
     no_contact = (False, False, False)
+    # Between full reads the contact gate uses the geodetic height above the runway's elevation
+    # (a plain read; JSBSim's height above the terrain queries the terrain, 5 times the cost):
+    # it differs from h_agl by < 0.5 ft anywhere on the approach, 1e-4 ft near the runway, so 1 ft
+    # of slack keeps the gate conservative.
+    h_gate_sl_ft = h_contact_ft + 1.0 + sim.runway.elevation_ft
     # hot-path bindings
     sim_step, read_state, get_h, get_vt, contacts = sim.step, sim.read_state, sim.get_h_agl, sim.get_vt, sim.contacts
+    get_h_sl = sim.get_h_sl
     update = monitor.update
-    set_cmds, surface_positions, total_wind = sim.set_surface_commands, sim.surface_positions, sim.total_wind_ned_fps
+    set_cmds = sim.set_surface_commands
+    pos0, pos1, pos2, pos3, pos4, pos5, pos6 = sim.surface_position_getters
+    wind_n, wind_e, wind_d = sim.total_wind_getters
     ap_step_fn, telemetry, allocate = autopilot.step, autopilot.telemetry, mixer.allocate
     measure = sensors.measure
     rollout_s = scenario.sim.rollout_s
@@ -256,9 +271,9 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     h = truth.h_rwy_ft
     vt = truth.vtas_fps
     tel_stale = True
+    ap_now = rec_now = True  # step 0 is an autopilot and a recording step
     while True:
         t = k / rate
-        ap_now = k % ap_every == 0
         if ap_now or k == k_guid:
             meas = measure(truth)
             # 1-2. guidance, when due (it holds its command in between)
@@ -319,11 +334,12 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
                 events.append({"t_s": t, "kind": "gust_start" if alpha_active else "gust_end",
                                "text": f"imposed angle of attack {alpha_imposed:.0f} deg {'on' if alpha_active else 'off'}"})
         # 5. record (the state and commands of step k), physics, events
-        if k % rec_every == 0:
+        if rec_now:
             if tel_stale:
                 telemetry(ctl_vals)  # internals change only when the autopilot steps
                 tel_stale = False
             s = truth
+            cm = cmds
             pack_row(
                 buf_bytes, row * row_bytes,
                 t, gcmd.phase, s.x_rwy_ft, s.y_rwy_ft, s.h_rwy_ft, s.vx_rwy_fps, s.vy_rwy_fps,
@@ -333,11 +349,13 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
                 gcmd.nz_cmd_g, gcmd.phi_cmd_deg, gcmd.r_cmd_dps, gcmd.speedbrake_cmd_deg,
                 1.0 if gcmd.gear_down else 0.0, s.gear_pos_norm,
                 vcmd.pitch_deg, vcmd.roll_deg, vcmd.yaw_deg, vcmd.speedbrake_deg,
-                *total_wind(), 1.0 if alpha_active else 0.0, alpha_imposed, *cmds, *surface_positions(), *ctl_vals,
+                wind_n(), wind_e(), wind_d(), 1.0 if alpha_active else 0.0, alpha_imposed,
+                cm[0], cm[1], cm[2], cm[3], cm[4], cm[5], cm[6], pos0(), pos1(), pos2(), pos3(), pos4(), pos5(), pos6(),
+                *ctl_vals,
             )
             row += 1
             if streamer is not None and row % stream_rows == 0:
-                streamer.push({n: buf[row - stream_rows:row, j] for j, n in enumerate(names)})
+                push_rows(row - stream_rows, row)
         if k >= k_last:
             status = TIMEOUT
             break
@@ -345,21 +363,24 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
         k += 1
         # The full state when a consumer needs it at this step (autopilot, guidance, recorder);
         # otherwise only the height, and the contact flags once the CG is within their reach.
-        fresh = k % ap_every == 0 or k == k_guid or k % rec_every == 0
-        if fresh:
+        ap_now = k % ap_every == 0
+        rec_now = k % rec_every == 0
+        if ap_now or rec_now or k == k_guid:
             read_state(truth)
             h = truth.h_rwy_ft
             vt = truth.vtas_fps
             status = update(truth, *(contacts() if h < h_contact_ft else no_contact))
         else:
-            h = get_h()
-            if live_gusts:
+            if shear or live_gusts:  # they are driven by the height (and the gusts' start by the airspeed)
+                h = get_h()
                 vt = get_vt()
-            if h < h_contact_ft:
-                c = contacts()
-                if c[0] or c[1] or c[2] or h < GROUND_PROXIMITY_FT:
-                    read_state(truth)
-                    status = update(truth, *c)
+            if get_h_sl() < h_gate_sl_ft:
+                h = get_h()
+                if h < h_contact_ft:
+                    c = contacts()
+                    if c[0] or c[1] or c[2] or h < GROUND_PROXIMITY_FT:
+                        read_state(truth)
+                        status = update(truth, *c)
         if progress is not None and k % 1200 == 0:
             progress(k / rate)
         if status != RUNNING:
@@ -420,5 +441,5 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     if streamer is not None:
         tail = row % stream_rows
         if tail:
-            streamer.push({n: buf[row - tail:row, j] for j, n in enumerate(names)})
+            push_rows(row - tail, row)
     return result

@@ -250,9 +250,13 @@ class Simulation:
         self._wow_get = tuple(n[f"wow{i}"].get_double_value for i in range(9))
         # read_state's getters in the order it uses them (bound once: no look-ups per step)
         self._state_get = tuple(n[k].get_double_value for k in _STATE_KEYS)
-        self.get_h_agl = n["h_agl"].get_double_value  # the one read between full state reads
+        # single reads for the loop between full state reads (h_agl queries the terrain: ~5x a plain read)
+        self.get_h_agl = n["h_agl"].get_double_value
+        self.get_h_sl = n["h_sl"].get_double_value
         self.get_vt = n["vt"].get_double_value
         self._total_wind_get = tuple(n[k].get_double_value for k in ("total_wind_north", "total_wind_east", "total_wind_down"))
+        self.total_wind_getters = self._total_wind_get  # (north, east, down) getters, for the recorder
+        self.surface_position_getters = self._pos_get  # in SURFACES order, for the recorder
         self._gear_set = n["gear_cmd"].set_double_value
         self._gear_pos_get = n["gear_pos"].get_double_value
         self._frame_state = self.frame.state

@@ -538,19 +538,23 @@ class LiveStreamer:
     ``sink``: "spawn" (start a native viewer), "connect" (``target`` = gRPC URL, default
     rerun+http://127.0.0.1:9876/proxy), "save" (``target`` = FILE.rrd), "serve" (an in-process
     gRPC server; ``target`` = port or None). The loop calls ``push(columns_slice)`` every ~N
-    steps with the new rows (dict of equal-length arrays holding at least ``t_s``), optionally
+    steps with the new rows (dict of equal-length arrays holding at least ``t_s``) or, cheaper,
+    ``push_block(rows, names)`` (a 2-D array, one column per name), optionally
     ``event(t_s, kind, text)``, and ``close(result)`` at the end.
 
     Any error (viewer missing, no display, connection refused or severed, file unwritable)
     becomes one warning line; the streamer then disables itself (``enabled`` False, ``error``
     holds the reason) and every later call is a no-op, so the flight and its results go on.
 
-    Cost: ``push`` copies the slice into a queue; queued rows go out as one ``send_columns``
-    per column when ``send_interval_s`` (default 1 s) of wall time has passed or
-    ``max_buffer_rows`` rows are queued, followed by a flush (so a dead sink is detected
-    within one send). Each send costs ~6 ms of fixed overhead (about 50 entities) plus
-    3-7 us per row; ``push_wall_s`` accumulates the wall time spent in push, ``sends`` counts
-    the batches, ``rows_pushed`` the rows sent. Measured numbers: docs/rerun.md.
+    Cost: ``push`` copies the rows into a queue (one 2-D block per push); queued rows go out as
+    one ``send_columns`` per column at the first push (the view appears at once), then when
+    ``send_interval_s`` (default 1 s) of wall time has passed or ``max_buffer_rows`` rows are
+    queued; a network sink is then flushed (so a dead sink is detected within one send). A
+    file sink is not batched longer: the SDK encodes and writes each batch in its own threads
+    while the flight goes on, so longer intervals only move that work after the flight. Each
+    send costs ~7-12 ms of fixed overhead (about 80 entities) plus ~1.6 us per row;
+    ``push_wall_s`` accumulates the wall time spent in push, ``sends`` counts the batches,
+    ``rows_pushed`` the rows sent. Measured numbers: docs/rerun.md.
     """
 
     def __init__(
@@ -593,7 +597,7 @@ class LiveStreamer:
         self._t_last: float | None = None
         self._t_trail_logged = -math.inf
         self._trail: list[np.ndarray] = []
-        self._buffer: list[dict[str, np.ndarray]] = []
+        self._buffer: list[np.ndarray] = []  # 2-D blocks, rows x self._columns
         self._buffered_rows = 0
         self._static_sent = False
         self._t_sent_wall = -math.inf
@@ -647,14 +651,14 @@ class LiveStreamer:
     # -- data
     def push(self, columns_slice: Mapping[str, np.ndarray]) -> None:
         """Queue new rows (equal-length arrays; ``t_s`` required; copied, so the loop may reuse
-        its buffers). Queued rows are sent in one batch per column when ``send_interval_s`` of
-        wall time has passed since the last send or ``max_buffer_rows`` are queued. No-op when
-        disabled."""
+        its buffers). Queued rows are sent in one batch per column at the first push, then when
+        ``send_interval_s`` of wall time has passed since the last send or ``max_buffer_rows``
+        are queued. No-op when disabled."""
         if not self.enabled:
             return
         t0 = time.perf_counter()
         try:
-            cols = {k: np.array(v, dtype=np.float64, copy=True) for k, v in columns_slice.items()}
+            cols = {k: np.asarray(v, dtype=np.float64) for k, v in columns_slice.items()}
             if "t_s" not in cols:
                 raise ValueError("push: the slice has no 't_s' column")
             n = len(cols["t_s"])
@@ -662,27 +666,61 @@ class LiveStreamer:
                 return
             if any(v.ndim != 1 or len(v) != n for v in cols.values()):
                 raise ValueError("push: columns must be 1-D arrays of the length of t_s")
-            if self._columns is None:
-                self._columns = list(cols)
-            elif set(cols) != set(self._columns):
-                diff = sorted(set(cols) ^ set(self._columns))
-                raise ValueError(f"push: the column set changed between pushes ({', '.join(diff[:5])})")
-            self._buffer.append(cols)
-            self._buffered_rows += n
-            self.pushes += 1
-            if self._buffered_rows >= self.max_buffer_rows or t0 - self._t_sent_wall >= self.send_interval_s:
-                self._send_buffer()
+            self._check_columns(cols)
+            self._queue(np.stack([cols[c] for c in self._columns], axis=1), t0)  # a copy
         except Exception as exc:  # noqa: BLE001
             self._disable(exc)
         finally:
             self.push_wall_s += time.perf_counter() - t0
 
+    def push_block(self, rows: np.ndarray, names: Sequence[str]) -> None:
+        """Queue new rows given as one 2-D array (rows x columns, column j named ``names[j]``;
+        ``t_s`` among them; copied). The same as ``push`` of its columns, without building and
+        checking one array per column: the flight loop's way."""
+        if not self.enabled:
+            return
+        t0 = time.perf_counter()
+        try:
+            block = np.array(rows, dtype=np.float64, copy=True)
+            if block.ndim != 2 or block.shape[1] != len(names):
+                raise ValueError(f"push_block: rows of shape {block.shape} for {len(names)} names")
+            if "t_s" not in names:
+                raise ValueError("push_block: no 't_s' among the names")
+            if len(block) == 0:
+                return
+            if self._columns is None or list(names) != self._columns:
+                self._check_columns(names)
+                if list(names) != self._columns:  # the same set in another order
+                    order = [list(names).index(c) for c in self._columns]
+                    block = block[:, order]
+            self._queue(block, t0)
+        except Exception as exc:  # noqa: BLE001
+            self._disable(exc)
+        finally:
+            self.push_wall_s += time.perf_counter() - t0
+
+    def _check_columns(self, names) -> None:
+        if self._columns is None:
+            self._columns = list(names)
+        elif set(names) != set(self._columns):
+            diff = sorted(set(names) ^ set(self._columns))
+            raise ValueError(f"push: the column set changed between pushes ({', '.join(diff[:5])})")
+
+    def _queue(self, block: np.ndarray, t0: float) -> None:
+        self._buffer.append(block)
+        self._buffered_rows += len(block)
+        self.pushes += 1
+        if self._buffered_rows >= self.max_buffer_rows or t0 - self._t_sent_wall >= self.send_interval_s:
+            self._send_buffer()
+
     def _send_buffer(self) -> None:
         if not self._buffer:
             return
-        cols = {k: np.concatenate([b[k] for b in self._buffer]) for k in self._columns}
+        block = self._buffer[0] if len(self._buffer) == 1 else np.concatenate(self._buffer)
         self._buffer.clear()
         self._buffered_rows = 0
+        by_column = np.ascontiguousarray(block.T)  # one contiguous row per column
+        cols = {k: by_column[j] for j, k in enumerate(self._columns)}
         t = cols["t_s"]
         rec = self._rec
         if not self._static_sent:

@@ -395,3 +395,54 @@ def test_replay_cli_errors_are_one_line(tmp_path, capsys, monkeypatch):
     if sys.platform.startswith("linux"):
         assert vz.cmd_replay(q.parse_args([str(tmp_path)])) == 2  # no --save: would spawn a viewer
         assert "no display" in capsys.readouterr().err
+
+
+def test_push_block_matches_push_of_columns(tmp_path, run_smc):
+    """push_block(rows, names) records exactly what push({name: column}) records: every column
+    sample for sample, also when a block names the columns in another order."""
+    path = tmp_path / "block.rrd"
+    s = vz.LiveStreamer("save", path, name="blk", phase_names=run_smc.phase_names, send_interval_s=0.0)
+    names = list(run_smc.columns)
+    table = np.stack([run_smc[c] for c in names], axis=1)
+    n, step = len(run_smc), 400
+    for i, k in enumerate(range(0, n, step)):
+        if i % 2:
+            s.push_block(table[k:k + step], names)
+        else:  # reversed column order
+            s.push_block(table[k:k + step, ::-1], names[::-1])
+    s.close(run_smc)
+    assert s.enabled and s.rows_pushed == n
+    data = read_recording(path)
+    for col in names:
+        if col == "t_s":
+            continue
+        got = data["/" + vz.timeseries_entity("blk", col)]
+        np.testing.assert_allclose(got["t_s"], run_smc["t_s"], atol=1e-9, rtol=0, err_msg=col)
+        np.testing.assert_array_equal([v[0] for v in got["Scalars:scalars"]], run_smc[col], err_msg=col)
+    bad = vz.LiveStreamer("save", tmp_path / "bad.rrd", name="bad", warn=lambda m: None)
+    bad.push_block(table[:10, :3], names)  # 3 columns for all the names: disabled, no exception
+    assert not bad.enabled and "push_block" in bad.error
+
+
+def test_flight_streamed_to_a_file_reads_back_equal_to_its_time_series(tmp_path):
+    """A real flight streamed to a file through the loop (push_block at the recording rate, one
+    row per autopilot step): every recorded column reads back equal to the flight's time series,
+    and every row made it into the file."""
+    from flightctl.autopilot.pid import PidAutopilot
+    from flightctl.loop import fly
+    from flightctl.scenario import apply_overrides, load_scenario
+
+    sc = apply_overrides(load_scenario("nominal"), ["sim.t_max_s=5.0"])
+    path = tmp_path / "flight.rrd"
+    s = vz.LiveStreamer("save", path, name="pid", phase_names=PHASE_NAMES, runway=KSC15)
+    r = fly(sc, PidAutopilot(), streamer=s)
+    s.close(r)
+    assert s.enabled and s.rows_pushed == len(r) == 5 * 60 + 1 and s.sends >= 1
+    data = read_recording(path)
+    for col, values in r.columns.items():
+        if col == "t_s":
+            continue
+        got = data["/" + vz.timeseries_entity("pid", col)]
+        np.testing.assert_allclose(got["t_s"], r["t_s"], atol=1e-9, rtol=0, err_msg=col)
+        np.testing.assert_array_equal([v[0] for v in got["Scalars:scalars"]], values, err_msg=col)
+    assert len(data["/runs/pid/vehicle"]["t_s"]) == len(r)
