@@ -129,3 +129,19 @@ def test_nominal_gust_time_inside_taem_or_early_approach(results):
     for r in nominal:
         assert r.t_td_s > 185.0 + 30.0
         assert r.t_al_s > 150.0
+
+
+@pytest.mark.parametrize("label,x_ft,y_ft,psi_deg,turn_lo,turn_hi", [
+    # straight in: 40 nmi out on the extended centreline, flying the landing direction
+    ("straight-in", -40.0 * NM_FT, 0.0, 0.0, 0.0, 45.0),
+    # overhead: 30 nmi beyond the runway's far end, flying opposite to the landing direction
+    ("overhead", 30.0 * NM_FT * math.cos(math.radians(10.0)), 30.0 * NM_FT * math.sin(math.radians(10.0)),
+     180.0, 180.0, 270.0),
+])
+def test_straight_in_and_overhead_approaches(label, x_ft, y_ft, psi_deg, turn_lo, turn_hi):
+    """The issue: straight-in and overhead approaches both work, the geometry choosing the HAC side."""
+    r = run_guided(Glider(GliderParams(dt_s=0.1)), Guidance(), gate_x_ft=-2.0 * NM_FT, x_rwy_ft=x_ft, y_rwy_ft=y_ft,
+                   h_rwy_ft=NOM["h_rwy_ft"], psi_rwy_deg=psi_deg, mach=NOM["mach"], gamma_deg=NOM["gamma_deg"])
+    assert turn_lo <= r.max_turn_deg <= turn_hi, (label, r.max_turn_deg)
+    assert _on_glideslope(r), (label, r.gate_dh_ft, r.gate_y_ft, r.gate_keas_kt)
+    assert r.touchdown and 500.0 <= r.x_td_ft <= 4000.0 and r.sink_td_fps <= 5.0, (label, r.x_td_ft, r.sink_td_fps)
