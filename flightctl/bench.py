@@ -10,8 +10,10 @@ process so that peak memory is per flight and caches do not carry over:
   smc+rrd   the SMC/SMDO flight streaming to a Rerun file sink.
 
 Each case runs ``repeat`` times; the median is quoted. Reported per case: microseconds
-per physics step, real-time factor (simulated seconds per wall second), the ratio of the
-per-step cost to the floor, and the peak resident memory of the process.
+per physics step (and every run's, ``us_per_step_runs``), real-time factor (simulated seconds
+per wall second), the ratio of the per-step cost to the floor, and the peak resident memory
+of the process; with the machine's load average before and after (``loadavg``: on a shared
+machine the ratios move by several per cent between benches).
 """
 
 from __future__ import annotations
@@ -108,6 +110,7 @@ def run_bench(scenario: str = "nominal", seconds: float | None = None, repeat: i
     if repeat < 1:
         raise ValueError(f"--repeat = {repeat} is out of range [1, 50]")
     ctx = mp.get_context("spawn")
+    load_before = os.getloadavg()
     results: dict[str, list[dict]] = {c: [] for c in cases}
     for _ in range(repeat):
         for kind in cases:  # interleaved so the ratios hold on a noisy machine
@@ -117,7 +120,8 @@ def run_bench(scenario: str = "nominal", seconds: float | None = None, repeat: i
             out = q.get()
             p.join()
             results[kind].append(out)
-    summary = {"scenario": scenario, "repeat": repeat, "cases": {}}
+    summary = {"scenario": scenario, "repeat": repeat, "cases": {},
+               "loadavg": {"before": list(load_before), "after": list(os.getloadavg())}}
     floor_us = None
     for kind in cases:
         runs = results[kind]
@@ -129,7 +133,8 @@ def run_bench(scenario: str = "nominal", seconds: float | None = None, repeat: i
         rt = statistics.median(r["steps"] / r["rate_hz"] / r["wall_s"] for r in runs)
         mem = max(r["peak_rss_mb"] for r in runs)
         summary["cases"][kind] = {"us_per_step": us, "real_time_factor": rt, "peak_rss_mb": mem,
-                                  "steps": runs[0]["steps"], "wall_s_median": statistics.median(r["wall_s"] for r in runs)}
+                                  "steps": runs[0]["steps"], "wall_s_median": statistics.median(r["wall_s"] for r in runs),
+                                  "us_per_step_runs": [r["wall_s"] / r["steps"] * 1e6 for r in runs]}
         if kind == "floor":
             floor_us = us
     for kind, c in summary["cases"].items():
@@ -154,6 +159,10 @@ def format_bench(summary: dict) -> str:
                      f"{(f'{ratio:.2f}' if ratio else '-'):>8} {c['peak_rss_mb']:8.0f} {c['steps']:7d}")
     if "rerun_overhead" in summary:
         lines.append(f"Rerun file sink adds {100 * summary['rerun_overhead']:.1f} % to the SMC/SMDO flight")
+    la = summary.get("loadavg")
+    if la:
+        lines.append(f"load average (1 min) {la['before'][0]:.2f} before, {la['after'][0]:.2f} after, {os.cpu_count()} cores "
+                     "(the bench itself adds about 1)")
     t = summary["targets"]
     lines.append(f"targets: pid <= {t['pid_ratio_max']} x floor, smc <= {t['smc_ratio_max']} x floor, "
                  f"Rerun <= {100 * t['rerun_overhead_max']:.0f} %, peak <= {t['peak_rss_mb_max']:.0f} MB")

@@ -614,8 +614,11 @@ class LiveStreamer:
             self._open_sink(rr)
             log_scene(self._rec, self.runway, self.geometry)
             _log_hac(self._rec, self.name, self.geometry, self._hac_side, self.color_index)
-            self._rec.send_blueprint(blueprint([self.name]))
-            self._rec.flush(timeout_sec=self.flush_timeout_s)
+            if self.sink != "save":
+                # a viewer shows the layout at once, and a dead sink is found now; a file gets
+                # its blueprint (with the columns' views) at the first send, or at close
+                self._rec.send_blueprint(blueprint([self.name]))
+                self._rec.flush(timeout_sec=self.flush_timeout_s)
         except Exception as exc:  # noqa: BLE001 - any failure disables streaming, never the flight
             self._disable(exc)
 
@@ -785,6 +788,8 @@ class LiveStreamer:
             return
         try:
             self._send_buffer()
+            if not self._static_sent and self.sink == "save":
+                self._rec.send_blueprint(blueprint([self.name]))  # no rows were pushed
             if result is not None:
                 t_end = float(result.columns["t_s"][-1]) if len(result) else (self._t_last or 0.0)
                 self.events(_events_with_status(result.summary, t_end), result.summary)

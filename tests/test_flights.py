@@ -82,7 +82,9 @@ def test_bench_command_prints_its_fields():
     b = json.loads(out)
     assert set(b["cases"]) == {"floor", "pid", "smc", "smc+rrd"}
     for c in b["cases"].values():
-        assert {"us_per_step", "real_time_factor", "peak_rss_mb", "ratio_to_floor", "steps"} <= set(c)
+        assert {"us_per_step", "real_time_factor", "peak_rss_mb", "ratio_to_floor", "steps", "us_per_step_runs"} <= set(c)
         assert c["steps"] == 120 and c["us_per_step"] > 0 and c["peak_rss_mb"] > 0
+        assert len(c["us_per_step_runs"]) == 1 and c["us_per_step_runs"][0] == pytest.approx(c["us_per_step"])
     assert b["cases"]["floor"]["ratio_to_floor"] == 1.0
     assert "rerun_overhead" in b and b["targets"]["smc_ratio_max"] == 2.0
+    assert len(b["loadavg"]["before"]) == len(b["loadavg"]["after"]) == 3

@@ -446,3 +446,14 @@ def test_flight_streamed_to_a_file_reads_back_equal_to_its_time_series(tmp_path)
         np.testing.assert_allclose(got["t_s"], r["t_s"], atol=1e-9, rtol=0, err_msg=col)
         np.testing.assert_array_equal([v[0] for v in got["Scalars:scalars"]], values, err_msg=col)
     assert len(data["/runs/pid/vehicle"]["t_s"]) == len(r)
+    assert len(RrdReader(path).blueprints()) == 1  # with the views of the flight's columns
+
+
+def test_file_without_rows_still_has_its_blueprint(tmp_path):
+    """A file streamer closed before any push: the scene and one blueprint are in the file."""
+    path = tmp_path / "empty.rrd"
+    s = vz.LiveStreamer("save", path, name="smc")
+    s.close()
+    assert s.enabled and rrd_verify(path).returncode == 0
+    assert len(RrdReader(path).blueprints()) == 1
+    assert "static:/scene/runway/surface" in read_recording(path)
