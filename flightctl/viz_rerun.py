@@ -35,6 +35,7 @@ Entity paths (``<name>`` is the run name, e.g. ``smc``; see docs/rerun.md)
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import re
@@ -374,9 +375,37 @@ def _timecol(t_s: np.ndarray):
     return rr.TimeColumn(TIMELINE, duration=np.asarray(t_s, dtype=np.float64))
 
 
+@functools.lru_cache(maxsize=1)
+def _scalar_descriptor():
+    """The component descriptor ``rr.Scalars.columns`` gives a scalar column (archetype
+    rerun.archetypes.Scalars, component Scalars:scalars, type rerun.components.Scalar)."""
+    import rerun as rr
+
+    return list(rr.Scalars.columns(scalars=np.zeros(1)))[0].component_descriptor()
+
+
+@functools.lru_cache(maxsize=4096)
+def _scalar_field(name: str, column: str):
+    """The Arrow field of a column's ``Scalars`` entity, with Rerun's ``rerun:*`` metadata (entity
+    path and the descriptor of ``rr.Scalars.columns``), so one record batch carries every column
+    to its own entity."""
+    import pyarrow as pa
+
+    d = _scalar_descriptor()
+    path = "/" + timeseries_entity(name, column)
+    return pa.field(f"{path}:{d.component}", pa.float64(), metadata={
+        b"rerun:kind": b"data", b"rerun:entity_path": path.encode(), b"rerun:archetype": d.archetype.encode(),
+        b"rerun:component": d.component.encode(), b"rerun:component_type": d.component_type.encode()})
+
+
 def _send_rows(rec, name: str, cols: Mapping[str, np.ndarray], runway: Runway, wind_mask: np.ndarray | None,
                wind_scale_ft_per_fps: float) -> None:
-    """Send rows (all columns of equal length) in columns: scalars, vehicle pose, wind."""
+    """Send rows (all columns of equal length) in columns: scalars, vehicle pose, wind.
+
+    The scalar columns go out as one Arrow record batch (``send_record_batch``: one chunk per
+    column's entity, split by the SDK), about a third of the main-thread time and two thirds of
+    the CPU time of one ``send_columns`` per column."""
+    import pyarrow as pa
     import rerun as rr
 
     t = np.asarray(cols["t_s"], dtype=np.float64)
@@ -384,11 +413,15 @@ def _send_rows(rec, name: str, cols: Mapping[str, np.ndarray], runway: Runway, w
         return
     root = run_root(name)
     tc = [_timecol(t)]
+    time_arrow = tc[0].as_arrow_array()
+    fields, arrays = [pa.field(TIMELINE, time_arrow.type)], [time_arrow]
     for col, values in cols.items():
         if col == "t_s":
             continue
-        rec.send_columns(timeseries_entity(name, col), indexes=tc,
-                         columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)))
+        fields.append(_scalar_field(name, col))
+        arrays.append(pa.array(np.asarray(values, dtype=np.float64)))
+    if len(arrays) > 1:
+        rec.send_record_batch(pa.RecordBatch.from_arrays(arrays, schema=pa.schema(fields)), index=TIMELINE)
     if all(k in cols for k in ("x_rwy_ft", "y_rwy_ft", "h_rwy_ft")):
         pos = to_world(cols["x_rwy_ft"], cols["y_rwy_ft"], cols["h_rwy_ft"])
         tf = {"translation": pos}
@@ -597,7 +630,7 @@ class LiveStreamer:
         self._t_last: float | None = None
         self._t_trail_logged = -math.inf
         self._trail: list[np.ndarray] = []
-        self._buffer: list[np.ndarray] = []  # 2-D blocks, rows x self._columns
+        self._buffer: list[np.ndarray] = []  # 2-D blocks, one row per column of self._columns (column-major)
         self._buffered_rows = 0
         self._static_sent = False
         self._t_sent_wall = -math.inf
@@ -670,7 +703,7 @@ class LiveStreamer:
             if any(v.ndim != 1 or len(v) != n for v in cols.values()):
                 raise ValueError("push: columns must be 1-D arrays of the length of t_s")
             self._check_columns(cols)
-            self._queue(np.stack([cols[c] for c in self._columns], axis=1), t0)  # a copy
+            self._queue(np.stack([cols[c] for c in self._columns]), t0)  # a copy, column-major
         except Exception as exc:  # noqa: BLE001
             self._disable(exc)
         finally:
@@ -684,19 +717,19 @@ class LiveStreamer:
             return
         t0 = time.perf_counter()
         try:
-            block = np.array(rows, dtype=np.float64, copy=True)
-            if block.ndim != 2 or block.shape[1] != len(names):
-                raise ValueError(f"push_block: rows of shape {block.shape} for {len(names)} names")
+            rows = np.asarray(rows, dtype=np.float64)
+            if rows.ndim != 2 or rows.shape[1] != len(names):
+                raise ValueError(f"push_block: rows of shape {rows.shape} for {len(names)} names")
             if "t_s" not in names:
                 raise ValueError("push_block: no 't_s' among the names")
-            if len(block) == 0:
+            if len(rows) == 0:
                 return
             if self._columns is None or list(names) != self._columns:
                 self._check_columns(names)
                 if list(names) != self._columns:  # the same set in another order
-                    order = [list(names).index(c) for c in self._columns]
-                    block = block[:, order]
-            self._queue(block, t0)
+                    rows = rows[:, [list(names).index(c) for c in self._columns]]
+            # transposed while the block is small (cache-friendly): the send then slices columns
+            self._queue(np.array(rows.T, order="C"), t0)
         except Exception as exc:  # noqa: BLE001
             self._disable(exc)
         finally:
@@ -711,7 +744,7 @@ class LiveStreamer:
 
     def _queue(self, block: np.ndarray, t0: float) -> None:
         self._buffer.append(block)
-        self._buffered_rows += len(block)
+        self._buffered_rows += block.shape[1]
         self.pushes += 1
         if self._buffered_rows >= self.max_buffer_rows or t0 - self._t_sent_wall >= self.send_interval_s:
             self._send_buffer()
@@ -719,11 +752,10 @@ class LiveStreamer:
     def _send_buffer(self) -> None:
         if not self._buffer:
             return
-        block = self._buffer[0] if len(self._buffer) == 1 else np.concatenate(self._buffer)
+        by_column = self._buffer[0] if len(self._buffer) == 1 else np.concatenate(self._buffer, axis=1)
         self._buffer.clear()
         self._buffered_rows = 0
-        by_column = np.ascontiguousarray(block.T)  # one contiguous row per column
-        cols = {k: by_column[j] for j, k in enumerate(self._columns)}
+        cols = {k: by_column[j] for j, k in enumerate(self._columns)}  # contiguous rows
         t = cols["t_s"]
         rec = self._rec
         if not self._static_sent:

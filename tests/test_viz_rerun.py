@@ -145,6 +145,23 @@ def test_every_column_reads_back_sample_for_sample(saved_single, run_smc):
         np.testing.assert_array_equal(np.array([v[0] for v in got["Scalars:scalars"]]), values, err_msg=col)
 
 
+def test_scalar_entities_carry_the_scalars_descriptor(saved_single):
+    """Every time-series entity holds one Scalars:scalars component typed rerun.components.Scalar
+    of archetype rerun.archetypes.Scalars, as rr.Scalars.columns makes it (what the viewer plots)."""
+    path, _ = saved_single
+    seen = 0
+    for chunk in RrdReader(path).stream():
+        if chunk.is_static or "/ts/" not in chunk.entity_path:
+            continue
+        field = chunk.to_record_batch().schema.field("Scalars:scalars")
+        meta = field.metadata
+        assert meta[b"rerun:component_type"] == b"rerun.components.Scalar", chunk.entity_path
+        assert meta[b"rerun:archetype"] == b"rerun.archetypes.Scalars", chunk.entity_path
+        assert str(field.type) == "list<item: double>"
+        seen += 1
+    assert seen >= len(synthetic_run().columns) - 1  # every column but t_s
+
+
 def test_documented_entity_paths(saved_single, run_smc):
     _, data = saved_single
     assert vz.timeseries_entity("smc", "nz_cmd_g") == "runs/smc/ts/nz/nz_cmd_g"
