@@ -348,7 +348,10 @@ def _log_hac(rec, name: str, geom: ApproachGeometry, side: int | None, color_ind
 
 
 def _log_run_static(rec, name: str, columns: Iterable[str], color_index: int, vehicle_scale: float) -> None:
-    """Vehicle mesh and series styles (static)."""
+    """Vehicle mesh and series styles (static). The styles of all columns go out as one static
+    Arrow record batch (one row; per column's entity its SeriesLines names, colors and widths as
+    ``rr.SeriesLines.columns`` makes them), which the SDK splits into one chunk per entity."""
+    import pyarrow as pa
     import rerun as rr
 
     root = run_root(name)
@@ -356,17 +359,36 @@ def _log_run_static(rec, name: str, columns: Iterable[str], color_index: int, ve
     rec.log(f"{root}/vehicle/body", rr.Mesh3D(vertex_positions=v, triangle_indices=t, vertex_normals=vn,
                                               albedo_factor=_color(color_index),
                                               face_rendering=rr.components.MeshFaceRendering.DoubleSided), static=True)
+    columns = list(columns)
+    group_of = {c: column_group(c) for c in columns}
+    members_of: dict[str, list[str]] = {}
+    for c in columns:
+        members_of.setdefault(group_of[c], []).append(c)
+    styled, names, colors, widths = [], [], [], []
     for col in columns:
         if col == "t_s":
             continue
-        group = column_group(col)
-        members = _GROUPS.get(group) or tuple(c for c in columns if column_group(c) == group)
+        group = group_of[col]
+        members = _GROUPS.get(group) or tuple(members_of[group])
         k = members.index(col) if col in members else 0
         is_cmd = "_cmd" in col
         shade = 0.45 if is_cmd else max(0.35, 1.0 - 0.3 * k)
-        rec.log(timeseries_entity(name, col),
-                rr.SeriesLines(names=f"{name}: {col}", colors=[_color(color_index, shade)], widths=[1.0 if is_cmd else 1.5]),
-                static=True)
+        styled.append(col)
+        names.append(f"{name}: {col}")
+        colors.append(_color(color_index, shade))
+        widths.append(1.0 if is_cmd else 1.5)
+    if not styled:
+        return
+    fields, arrays = [], []
+    for comp in rr.SeriesLines.columns(names=names, colors=colors, widths=widths):
+        d, arr = comp.component_descriptor(), comp.as_arrow_array()
+        for j, col in enumerate(styled):
+            path = "/" + timeseries_entity(name, col)
+            fields.append(pa.field(f"{path}:{d.component}", arr.type, metadata={
+                b"rerun:kind": b"data", b"rerun:entity_path": path.encode(), b"rerun:archetype": d.archetype.encode(),
+                b"rerun:component": d.component.encode(), b"rerun:component_type": d.component_type.encode()}))
+            arrays.append(arr.slice(j, 1))
+    rec.send_record_batch(pa.RecordBatch.from_arrays(arrays, schema=pa.schema(fields)), index=None)
 
 
 def _timecol(t_s: np.ndarray):
