@@ -82,9 +82,14 @@ def test_bench_command_prints_its_fields():
     b = json.loads(out)
     assert set(b["cases"]) == {"floor", "pid", "smc", "smc+rrd"}
     for c in b["cases"].values():
-        assert {"us_per_step", "real_time_factor", "peak_rss_mb", "ratio_to_floor", "steps", "us_per_step_runs"} <= set(c)
-        assert c["steps"] == 120 and c["us_per_step"] > 0 and c["peak_rss_mb"] > 0
+        assert {"us_per_step", "real_time_factor", "peak_rss_mb", "ratio_to_floor", "steps", "us_per_step_runs",
+                "cpu_us_per_step", "cpu_ratio_to_floor", "cpu_us_per_step_runs"} <= set(c)
+        assert c["steps"] == 120 and c["us_per_step"] > 0 and c["cpu_us_per_step"] > 0 and c["peak_rss_mb"] > 0
         assert len(c["us_per_step_runs"]) == 1 and c["us_per_step_runs"][0] == pytest.approx(c["us_per_step"])
+        # one repetition: the paired ratio is the ratio of the two runs
+        assert c["ratio_to_floor"] == pytest.approx(c["us_per_step"] / b["cases"]["floor"]["us_per_step"])
+        assert c["real_time_factor"] == pytest.approx(1e6 / 120.0 / c["us_per_step"], rel=1e-6)
     assert b["cases"]["floor"]["ratio_to_floor"] == 1.0
-    assert "rerun_overhead" in b and b["targets"]["smc_ratio_max"] == 2.0
+    assert "rerun_overhead" in b and "rerun_overhead_cpu" in b and b["targets"]["smc_ratio_max"] == 2.0
+    assert b["rerun_overhead"] == pytest.approx(b["cases"]["smc+rrd"]["us_per_step"] / b["cases"]["smc"]["us_per_step"] - 1)
     assert len(b["loadavg"]["before"]) == len(b["loadavg"]["after"]) == 3
