@@ -28,9 +28,11 @@ Entity paths (``<name>`` is the run name, e.g. ``smc``; see docs/rerun.md)
   /runs/<name>/vehicle/body           Mesh3D (static), procedural lifting body
   /runs/<name>/trail                  LineStrips3D (static, whole path, decimated)
   /runs/<name>/wind                   Arrows3D columns (decimated, default 5 Hz)
-  /runs/<name>/ts/<group>/<column>    Scalars columns, one entity per RunResult column
+  /runs/<name>/ts/<group>             Scalars columns, one entity per group of RunResult columns,
+                                      one instance per column (order: ``group_columns``)
   /runs/<name>/events                 TextLog columns (phase, gust, touchdown, status)
-``timeseries_entity(name, column)`` gives the path of a column; groups in ``column_group``.
+``timeseries_entity(name, column)`` gives the entity of a column's group and
+``timeseries_instance(name, column, columns)`` (entity, instance index); groups in ``column_group``.
 """
 
 from __future__ import annotations
@@ -138,8 +140,43 @@ def run_root(name: str) -> str:
 
 
 def timeseries_entity(name: str, column: str) -> str:
-    """Entity path of a RunResult column: ``runs/<name>/ts/<group>/<column>``."""
-    return f"{run_root(name)}/ts/{column_group(column)}/{column}"
+    """Entity path holding a RunResult column: its group's ``runs/<name>/ts/<group>``."""
+    return f"{run_root(name)}/ts/{column_group(column)}"
+
+
+def _column_sort_key(column: str) -> tuple:
+    """Fixed instance order inside a group: listed groups in their ``_GROUPS`` order, a surface's
+    command before its position, anything else (``ctl/<kind>``, ``misc``) by name."""
+    group = column_group(column)
+    members = _GROUPS.get(group)
+    if members is not None:
+        return (members.index(column), column)
+    if group.startswith("surfaces/"):
+        return (0 if column.endswith("_cmd_deg") else 1, column)
+    return (0, column)
+
+
+@functools.lru_cache(maxsize=64)
+def _group_columns(columns: tuple[str, ...]) -> tuple[tuple[str, tuple[str, ...]], ...]:
+    groups: dict[str, list[str]] = {}
+    for c in columns:
+        if c != "t_s":
+            groups.setdefault(column_group(c), []).append(c)
+    return tuple((g, tuple(sorted(cs, key=_column_sort_key))) for g, cs in groups.items())
+
+
+def group_columns(columns: Iterable[str]) -> dict[str, tuple[str, ...]]:
+    """Group -> its columns among ``columns`` (``t_s`` excluded) in instance order: the order of
+    the ``Scalars`` instances of the group's entity (see ``_column_sort_key``; docs/rerun.md)."""
+    return dict(_group_columns(tuple(dict.fromkeys(columns))))
+
+
+def timeseries_instance(name: str, column: str, columns: Iterable[str]) -> tuple[str, int]:
+    """(entity path, instance index) of a RunResult column in a run recorded with ``columns``."""
+    members = group_columns(columns).get(column_group(column), ())
+    if column not in members:
+        raise ValueError(f"timeseries_instance: column {column!r} is not among the run's columns")
+    return timeseries_entity(name, column), members.index(column)
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -348,10 +385,8 @@ def _log_hac(rec, name: str, geom: ApproachGeometry, side: int | None, color_ind
 
 
 def _log_run_static(rec, name: str, columns: Iterable[str], color_index: int, vehicle_scale: float) -> None:
-    """Vehicle mesh and series styles (static). The styles of all columns go out as one static
-    Arrow record batch (one row; per column's entity its SeriesLines names, colors and widths as
-    ``rr.SeriesLines.columns`` makes them), which the SDK splits into one chunk per entity."""
-    import pyarrow as pa
+    """Vehicle mesh and series styles (static): per group entity one ``SeriesLines`` with a name,
+    colour and width per instance (column), in the group's instance order."""
     import rerun as rr
 
     root = run_root(name)
@@ -359,36 +394,16 @@ def _log_run_static(rec, name: str, columns: Iterable[str], color_index: int, ve
     rec.log(f"{root}/vehicle/body", rr.Mesh3D(vertex_positions=v, triangle_indices=t, vertex_normals=vn,
                                               albedo_factor=_color(color_index),
                                               face_rendering=rr.components.MeshFaceRendering.DoubleSided), static=True)
-    columns = list(columns)
-    group_of = {c: column_group(c) for c in columns}
-    members_of: dict[str, list[str]] = {}
-    for c in columns:
-        members_of.setdefault(group_of[c], []).append(c)
-    styled, names, colors, widths = [], [], [], []
-    for col in columns:
-        if col == "t_s":
-            continue
-        group = group_of[col]
-        members = _GROUPS.get(group) or tuple(members_of[group])
-        k = members.index(col) if col in members else 0
-        is_cmd = "_cmd" in col
-        shade = 0.45 if is_cmd else max(0.35, 1.0 - 0.3 * k)
-        styled.append(col)
-        names.append(f"{name}: {col}")
-        colors.append(_color(color_index, shade))
-        widths.append(1.0 if is_cmd else 1.5)
-    if not styled:
-        return
-    fields, arrays = [], []
-    for comp in rr.SeriesLines.columns(names=names, colors=colors, widths=widths):
-        d, arr = comp.component_descriptor(), comp.as_arrow_array()
-        for j, col in enumerate(styled):
-            path = "/" + timeseries_entity(name, col)
-            fields.append(pa.field(f"{path}:{d.component}", arr.type, metadata={
-                b"rerun:kind": b"data", b"rerun:entity_path": path.encode(), b"rerun:archetype": d.archetype.encode(),
-                b"rerun:component": d.component.encode(), b"rerun:component_type": d.component_type.encode()}))
-            arrays.append(arr.slice(j, 1))
-    rec.send_record_batch(pa.RecordBatch.from_arrays(arrays, schema=pa.schema(fields)), index=None)
+    for group, members in group_columns(columns).items():
+        listed = _GROUPS.get(group) or members
+        names, colors, widths = [], [], []
+        for col in members:
+            k = listed.index(col)
+            is_cmd = "_cmd" in col
+            names.append(f"{name}: {col}")
+            colors.append(_color(color_index, 0.45 if is_cmd else max(0.35, 1.0 - 0.3 * k)))
+            widths.append(1.0 if is_cmd else 1.5)
+        rec.log(f"{root}/ts/{group}", rr.SeriesLines(names=names, colors=colors, widths=widths), static=True)
 
 
 def _timecol(t_s: np.ndarray):
@@ -407,26 +422,35 @@ def _scalar_descriptor():
 
 
 @functools.lru_cache(maxsize=4096)
-def _scalar_field(name: str, column: str):
-    """The Arrow field of a column's ``Scalars`` entity, with Rerun's ``rerun:*`` metadata (entity
-    path and the descriptor of ``rr.Scalars.columns``), so one record batch carries every column
-    to its own entity."""
+def _scalar_field(name: str, group: str):
+    """The Arrow field (list<double>) of a group's ``Scalars`` entity, with Rerun's ``rerun:*``
+    metadata (entity path and the descriptor of ``rr.Scalars.columns``), so one record batch
+    carries every group to its own entity."""
     import pyarrow as pa
 
     d = _scalar_descriptor()
-    path = "/" + timeseries_entity(name, column)
-    return pa.field(f"{path}:{d.component}", pa.float64(), metadata={
+    path = f"/{run_root(name)}/ts/{group}"
+    return pa.field(f"{path}:{d.component}", pa.list_(pa.float64()), metadata={
         b"rerun:kind": b"data", b"rerun:entity_path": path.encode(), b"rerun:archetype": d.archetype.encode(),
         b"rerun:component": d.component.encode(), b"rerun:component_type": d.component_type.encode()})
+
+
+@functools.lru_cache(maxsize=64)
+def _offsets(n: int, k: int):
+    """Arrow list offsets of n rows of k instances each."""
+    import pyarrow as pa
+
+    return pa.array(np.arange(0, (n + 1) * k, k, dtype=np.int32))
 
 
 def _send_rows(rec, name: str, cols: Mapping[str, np.ndarray], runway: Runway, wind_mask: np.ndarray | None,
                wind_scale_ft_per_fps: float) -> None:
     """Send rows (all columns of equal length) in columns: scalars, vehicle pose, wind.
 
-    The scalar columns go out as one Arrow record batch (``send_record_batch``: one chunk per
-    column's entity, split by the SDK), about a third of the main-thread time and two thirds of
-    the CPU time of one ``send_columns`` per column."""
+    The scalar columns go out as one Arrow record batch (``send_record_batch``), one list<double>
+    field per group entity whose row i holds the group's columns at row i (one instance per
+    column, in ``group_columns`` order; NaN kept): the SDK makes one chunk per entity, and its
+    cost grows with the number of entities far more than with the number of values."""
     import pyarrow as pa
     import rerun as rr
 
@@ -437,11 +461,14 @@ def _send_rows(rec, name: str, cols: Mapping[str, np.ndarray], runway: Runway, w
     tc = [_timecol(t)]
     time_arrow = tc[0].as_arrow_array()
     fields, arrays = [pa.field(TIMELINE, time_arrow.type)], [time_arrow]
-    for col, values in cols.items():
-        if col == "t_s":
-            continue
-        fields.append(_scalar_field(name, col))
-        arrays.append(pa.array(np.asarray(values, dtype=np.float64)))
+    n = len(t)
+    for group, members in _group_columns(tuple(cols)):
+        if len(members) == 1:
+            flat = np.asarray(cols[members[0]], dtype=np.float64)
+        else:
+            flat = np.stack([cols[c] for c in members], axis=1).astype(np.float64, copy=False).ravel()
+        fields.append(_scalar_field(name, group))
+        arrays.append(pa.ListArray.from_arrays(_offsets(n, len(members)), pa.array(flat)))
     if len(arrays) > 1:
         rec.send_record_batch(pa.RecordBatch.from_arrays(arrays, schema=pa.schema(fields)), index=TIMELINE)
     if all(k in cols for k in ("x_rwy_ft", "y_rwy_ft", "h_rwy_ft")):
@@ -563,17 +590,23 @@ def log_run(
 
 
 # ----------------------------------------------------------------------------- blueprint
+def timeseries_views(run_names: Sequence[str], columns: Iterable[str] = ()) -> list[tuple[str, list[str]]]:
+    """(title, group entity paths) of the blueprint's time-series views, each overlaying all runs;
+    one more view per ``ctl/<kind>`` group present in ``columns``."""
+    names = [_check_name(n) for n in run_names]
+    ctl_groups = sorted({column_group(c) for c in columns if c.startswith("ctl_")})
+    return [(title, [f"/runs/{n}/ts/{g}" for n in names for g in groups])
+            for title, groups in _VIEWS + tuple((f"Autopilot {g[4:]}", (g,)) for g in ctl_groups)]
+
+
 def blueprint(run_names: Sequence[str], columns: Iterable[str] = ()):
-    """3D view (and the event log) beside a grid of time-series views, overlaying all runs.
-    ``columns``: the RunResult columns, to add one view per ``ctl/<kind>`` group present."""
+    """3D view (and the event log) beside a grid of time-series views (``timeseries_views``),
+    overlaying all runs. ``columns``: the RunResult columns, to add one view per ``ctl/<kind>``."""
     import rerun.blueprint as rrb
 
     names = [_check_name(n) for n in run_names]
-    ctl_groups = sorted({column_group(c) for c in columns if c.startswith("ctl_")})
-    views = []
-    for title, groups in _VIEWS + tuple((f"Autopilot {g[4:]}", (g,)) for g in ctl_groups):
-        contents = [f"+ /runs/{n}/ts/{g}/**" for n in names for g in groups]
-        views.append(rrb.TimeSeriesView(origin="/runs", contents=contents, name=title))
+    views = [rrb.TimeSeriesView(origin="/runs", contents=[f"+ {p}" for p in paths], name=title)
+             for title, paths in timeseries_views(names, columns)]
     view3d = rrb.Spatial3DView(origin="/", contents=["+ /scene/**"] + [f"+ /runs/{n}/**" for n in names], name="Runway frame (ft)")
     log = rrb.TextLogView(origin="/runs", contents=[f"+ /runs/{n}/events/**" for n in names], name="Events")
     return rrb.Blueprint(
@@ -602,12 +635,13 @@ class LiveStreamer:
     holds the reason) and every later call is a no-op, so the flight and its results go on.
 
     Cost: ``push`` copies the rows into a queue (one 2-D block per push); queued rows go out as
-    one ``send_columns`` per column at the first push (the view appears at once), then when
+    one record batch (one entity per group) at the first push (the view appears at once), then when
     ``send_interval_s`` (default 1 s) of wall time has passed or ``max_buffer_rows`` rows are
     queued; a network sink is then flushed (so a dead sink is detected within one send). A
     file sink is not batched longer: the SDK encodes and writes each batch in its own threads
     while the flight goes on, so longer intervals only move that work after the flight. Each
-    send costs ~7-12 ms of fixed overhead (about 80 entities) plus ~1.6 us per row;
+    send costs a fixed overhead per entity (about 35 for the SMC: the groups, pose, wind) plus a
+    little per row;
     ``push_wall_s`` accumulates the wall time spent in push, ``sends`` counts the batches,
     ``rows_pushed`` the rows sent. Measured numbers: docs/rerun.md.
     """
@@ -709,7 +743,7 @@ class LiveStreamer:
     # -- data
     def push(self, columns_slice: Mapping[str, np.ndarray]) -> None:
         """Queue new rows (equal-length arrays; ``t_s`` required; copied, so the loop may reuse
-        its buffers). Queued rows are sent in one batch per column at the first push, then when
+        its buffers). Queued rows are sent in one batch per group at the first push, then when
         ``send_interval_s`` of wall time has passed since the last send or ``max_buffer_rows``
         are queued. No-op when disabled."""
         if not self.enabled:
@@ -1007,6 +1041,7 @@ __all__ = [
     "blueprint",
     "cmd_replay",
     "column_group",
+    "group_columns",
     "hac_ground_track",
     "lifting_body_mesh",
     "log_run",
@@ -1014,6 +1049,8 @@ __all__ = [
     "open_stream",
     "replay",
     "timeseries_entity",
+    "timeseries_instance",
+    "timeseries_views",
     "to_world",
     "wind_world",
 ]

@@ -2,7 +2,8 @@
 
 References: the recording must pass the Rerun CLI's own check (``rerun rrd verify``, rerun-sdk
 0.41) and the values read back with the SDK's recording reader (``rerun.chunk.RrdReader``) must
-equal the RunResult's columns, sample for sample; the attitude quaternion must rotate the nose
+equal the RunResult's columns, sample for sample, each column at the entity and instance index
+documented in docs/rerun.md (one entity per group, one instance per column; NaN kept); the attitude quaternion must rotate the nose
 to the closed-form direction (cos theta cos psi, -cos theta sin psi, sin theta) in the world
 frame documented in the module (x fwd, y left, z up).
 """
@@ -28,6 +29,7 @@ from rerun.chunk import RrdReader  # noqa: E402
 
 RERUN_CLI = Path(sys.executable).with_name("rerun")
 KSC15 = RUNWAYS["KSC15"]
+N_NAN = 25
 
 
 def synthetic_run(n: int = 3000, rate_hz: float = 50.0, seed: int = 0, controller: str = "smc") -> RunResult:
@@ -61,6 +63,7 @@ def synthetic_run(n: int = 3000, rate_hz: float = 50.0, seed: int = 0, controlle
     for ax in ("p", "q", "r"):
         c[f"ctl_sigma_{ax}"] = 0.1 * rng.standard_normal(n)
         c[f"ctl_dhat_{ax}"] = 0.01 * np.cumsum(rng.standard_normal(n)) / math.sqrt(n)
+    c["ctl_dhat_q"][:N_NAN] = np.nan  # an estimate not yet defined: the middle instance of ctl/dhat is NaN
     i_td = int(np.argmax(phase == 8))
     events = [{"t_s": float(t[0]), "kind": "phase", "text": "OUTER_GLIDESLOPE"}]
     for k in range(1, n):
@@ -103,6 +106,33 @@ def read_recording(path: Path) -> dict[str, dict]:
     return out
 
 
+def series(data: dict, name: str, column: str, columns) -> tuple[np.ndarray, np.ndarray]:
+    """(t_s, values) of one RunResult column read back from its group entity and instance index;
+    every row of the entity must hold exactly one instance per column of the group."""
+    ent, i = vz.timeseries_instance(name, column, columns)
+    got = data["/" + ent]
+    k = len(vz.group_columns(columns)[vz.column_group(column)])
+    rows = got["Scalars:scalars"]
+    assert all(len(v) == k for v in rows), f"{ent}: rows without {k} instances"
+    return got["t_s"], np.array([v[i] for v in rows], dtype=np.float64)
+
+
+def check_every_column(data: dict, name: str, result: RunResult, atol_t: float = 1e-9) -> None:
+    """Every column of the run (but t_s) reads back sample for sample at its documented place, and
+    the run's time-series entities are exactly its groups."""
+    cols = list(result.columns)
+    expected = {f"/runs/{name}/ts/{g}" for g in vz.group_columns(cols)}
+    present = {k for k in data if k.startswith(f"/runs/{name}/ts/")}
+    assert present == expected, sorted(present ^ expected)
+    for col, values in result.columns.items():
+        if col == "t_s":
+            continue
+        t, v = series(data, name, col, cols)
+        assert len(t) == len(result), col
+        np.testing.assert_allclose(t, result["t_s"], atol=atol_t, rtol=0, err_msg=col)
+        np.testing.assert_array_equal(v, values, err_msg=col)
+
+
 def rrd_verify(path: Path) -> subprocess.CompletedProcess:
     if not RERUN_CLI.exists():
         pytest.skip(f"rerun CLI not found beside {sys.executable}")
@@ -133,23 +163,32 @@ def test_saved_recording_passes_rerun_verify(saved_single):
 
 def test_every_column_reads_back_sample_for_sample(saved_single, run_smc):
     _, data = saved_single
-    t = run_smc["t_s"]
-    for col, values in run_smc.columns.items():
-        if col == "t_s":
-            continue
-        ent = "/" + vz.timeseries_entity("smc", col)
-        assert ent in data, f"{ent} missing"
-        got = data[ent]
-        assert len(got["t_s"]) == len(t), col
-        np.testing.assert_allclose(got["t_s"], t, atol=1e-9, rtol=0, err_msg=col)  # ns-resolution timeline
-        np.testing.assert_array_equal(np.array([v[0] for v in got["Scalars:scalars"]]), values, err_msg=col)
+    check_every_column(data, "smc", run_smc)  # ns-resolution timeline
+    # the NaN rows of the middle instance survive, and its neighbours stay aligned
+    _, dq = series(data, "smc", "ctl_dhat_q", run_smc.columns)
+    assert np.isnan(dq[:N_NAN]).all() and not np.isnan(dq[N_NAN:]).any()
+    _, dr = series(data, "smc", "ctl_dhat_r", run_smc.columns)
+    np.testing.assert_array_equal(dr[:N_NAN], run_smc["ctl_dhat_r"][:N_NAN])
+
+
+def test_series_styles_per_instance(saved_single, run_smc):
+    """Static SeriesLines of a group entity: one name, colour and width per instance, in the
+    instance order (commands lighter and thinner)."""
+    _, data = saved_single
+    for group, members in vz.group_columns(run_smc.columns).items():
+        style = data[f"static:/runs/smc/ts/{group}"]
+        assert style["SeriesLines:names"][0] == [f"smc: {c}" for c in members], group
+        assert style["SeriesLines:widths"][0] == [1.0 if "_cmd" in c else 1.5 for c in members], group
+        assert len(style["SeriesLines:colors"][0]) == len(members)
+    colors = data["static:/runs/smc/ts/nz"]["SeriesLines:colors"][0]
+    assert colors[0] != colors[1]  # command and response drawn apart
 
 
 def test_scalar_entities_carry_the_scalars_descriptor(saved_single):
     """Every time-series entity holds one Scalars:scalars component typed rerun.components.Scalar
     of archetype rerun.archetypes.Scalars, as rr.Scalars.columns makes it (what the viewer plots)."""
     path, _ = saved_single
-    seen = 0
+    seen = set()
     for chunk in RrdReader(path).stream():
         if chunk.is_static or "/ts/" not in chunk.entity_path:
             continue
@@ -158,15 +197,26 @@ def test_scalar_entities_carry_the_scalars_descriptor(saved_single):
         assert meta[b"rerun:component_type"] == b"rerun.components.Scalar", chunk.entity_path
         assert meta[b"rerun:archetype"] == b"rerun.archetypes.Scalars", chunk.entity_path
         assert str(field.type) == "list<item: double>"
-        seen += 1
-    assert seen >= len(synthetic_run().columns) - 1  # every column but t_s
+        seen.add(chunk.entity_path)
+    assert seen == {f"/runs/smc/ts/{g}" for g in vz.group_columns(synthetic_run().columns)}
 
 
 def test_documented_entity_paths(saved_single, run_smc):
     _, data = saved_single
-    assert vz.timeseries_entity("smc", "nz_cmd_g") == "runs/smc/ts/nz/nz_cmd_g"
-    assert vz.timeseries_entity("smc", "left_wing_flap_pos_deg") == "runs/smc/ts/surfaces/left_wing_flap/left_wing_flap_pos_deg"
-    assert vz.timeseries_entity("smc", "ctl_sigma_q") == "runs/smc/ts/ctl/sigma/ctl_sigma_q"
+    cols = run_smc.columns
+    assert vz.timeseries_entity("smc", "nz_cmd_g") == "runs/smc/ts/nz"
+    # the instance order of docs/rerun.md: commands first, then responses; ctl groups by name
+    for col, place in (("nz_cmd_g", ("runs/smc/ts/nz", 0)), ("nz_g", ("runs/smc/ts/nz", 1)),
+                       ("phi_cmd_deg", ("runs/smc/ts/roll", 0)), ("phi_deg", ("runs/smc/ts/roll", 1)),
+                       ("r_dps", ("runs/smc/ts/yaw_rate", 1)), ("beta_deg", ("runs/smc/ts/aero_angles", 1)),
+                       ("qbar_psf", ("runs/smc/ts/airspeed", 1)), ("psi_deg", ("runs/smc/ts/attitude", 2)),
+                       ("alpha_imposed_active", ("runs/smc/ts/wind", 3)),
+                       ("left_wing_flap_cmd_deg", ("runs/smc/ts/surfaces/left_wing_flap", 0)),
+                       ("left_wing_flap_pos_deg", ("runs/smc/ts/surfaces/left_wing_flap", 1)),
+                       ("ctl_sigma_q", ("runs/smc/ts/ctl/sigma", 1)), ("ctl_dhat_r", ("runs/smc/ts/ctl/dhat", 2))):
+        assert vz.timeseries_instance("smc", col, cols) == place, col
+    with pytest.raises(ValueError, match="'ctl_s_q'"):
+        vz.timeseries_instance("smc", "ctl_s_q", cols)
     for static in ("/", "/scene/runway/surface", "/scene/runway/threshold", "/scene/runway/centreline", "/scene/approach/ogs",
                    "/scene/approach/igs", "/scene/approach/aim_points", "/runs/smc/hac", "/runs/smc/vehicle/body", "/runs/smc/trail"):
         assert "static:" + static in data, static
@@ -199,6 +249,8 @@ def test_events_text_log(saved_single, run_smc):
 
 def test_two_runs_overlay_distinguishable_by_name(tmp_path):
     runs = [synthetic_run(controller="smc", seed=1), synthetic_run(n=2000, controller="pid", seed=2)]
+    for k in [c for c in runs[1].columns if c.startswith("ctl_")]:  # the PID has no SMC internals
+        del runs[1].columns[k]
     dirs = []
     for r, nm in zip(runs, ("smc", "pid")):
         dirs.append(r.save(tmp_path / nm))
@@ -207,12 +259,15 @@ def test_two_runs_overlay_distinguishable_by_name(tmp_path):
     assert rrd_verify(path).returncode == 0
     data = read_recording(path)
     for r, nm in zip(runs, ("smc", "pid")):
-        got = data["/" + vz.timeseries_entity(nm, "h_rwy_ft")]
-        assert len(got["t_s"]) == len(r)
-        np.testing.assert_array_equal([v[0] for v in got["Scalars:scalars"]], r["h_rwy_ft"])
-        # phase survives the parquet round trip (stored as names, read back as codes)
-        np.testing.assert_array_equal([v[0] for v in data["/" + vz.timeseries_entity(nm, "phase")]["Scalars:scalars"]], r["phase"])
+        # every column at its place, sample counts per run (3000 / 2000), phase surviving the
+        # parquet round trip (stored as names, read back as codes), only the SMC with ctl groups
+        check_every_column(data, nm, r)
         assert "static:/runs/" + nm + "/vehicle/body" in data
+        assert data[f"static:/runs/{nm}/ts/nz"]["SeriesLines:names"][0] == [f"{nm}: nz_cmd_g", f"{nm}: nz_g"]
+    assert "/runs/smc/ts/ctl/dhat" in data and not any(k.startswith("/runs/pid/ts/ctl") for k in data)
+    _, h_smc = series(data, "smc", "h_rwy_ft", runs[0].columns)
+    _, h_pid = series(data, "pid", "h_rwy_ft", runs[1].columns)
+    assert len(h_smc) == 3000 and len(h_pid) == 2000
     assert len(RrdReader(path).blueprints()) == 1
 
 
@@ -222,7 +277,7 @@ def test_replay_same_directory_names_made_unique(tmp_path):
     path = tmp_path / "dup.rrd"
     vz.replay([a, b], save=path)
     data = read_recording(path)
-    assert "/runs/run/ts/nz/nz_g" in data and "/runs/run_2/ts/nz/nz_g" in data
+    assert "/runs/run/ts/nz" in data and "/runs/run_2/ts/nz" in data
 
 
 def test_unwritable_save_path_warns_once_and_flight_continues(tmp_path, run_smc):
@@ -273,8 +328,7 @@ def test_live_stream_to_file_matches_run(tmp_path, run_smc, send_interval_s):
     assert s.enabled and not warnings and s.rows_pushed == n
     assert rrd_verify(path).returncode == 0
     data = read_recording(path)
-    got = data["/" + vz.timeseries_entity("live", "nz_g")]
-    np.testing.assert_array_equal([v[0] for v in got["Scalars:scalars"]], run_smc["nz_g"])
+    check_every_column(data, "live", run_smc)
     assert len(data["/runs/live/vehicle"]["t_s"]) == n
     # the same 5 Hz wind decimation as log_run, across push boundaries
     assert len(data["/runs/live/wind"]["t_s"]) == math.floor(run_smc["t_s"][-1] * 5.0) + 1
@@ -430,12 +484,7 @@ def test_push_block_matches_push_of_columns(tmp_path, run_smc):
     s.close(run_smc)
     assert s.enabled and s.rows_pushed == n
     data = read_recording(path)
-    for col in names:
-        if col == "t_s":
-            continue
-        got = data["/" + vz.timeseries_entity("blk", col)]
-        np.testing.assert_allclose(got["t_s"], run_smc["t_s"], atol=1e-9, rtol=0, err_msg=col)
-        np.testing.assert_array_equal([v[0] for v in got["Scalars:scalars"]], run_smc[col], err_msg=col)
+    check_every_column(data, "blk", run_smc)
     bad = vz.LiveStreamer("save", tmp_path / "bad.rrd", name="bad", warn=lambda m: None)
     bad.push_block(table[:10, :3], names)  # 3 columns for all the names: disabled, no exception
     assert not bad.enabled and "push_block" in bad.error
@@ -456,12 +505,7 @@ def test_flight_streamed_to_a_file_reads_back_equal_to_its_time_series(tmp_path)
     s.close(r)
     assert s.enabled and s.rows_pushed == len(r) == 5 * 60 + 1 and s.sends >= 1
     data = read_recording(path)
-    for col, values in r.columns.items():
-        if col == "t_s":
-            continue
-        got = data["/" + vz.timeseries_entity("pid", col)]
-        np.testing.assert_allclose(got["t_s"], r["t_s"], atol=1e-9, rtol=0, err_msg=col)
-        np.testing.assert_array_equal([v[0] for v in got["Scalars:scalars"]], values, err_msg=col)
+    check_every_column(data, "pid", r)
     assert len(data["/runs/pid/vehicle"]["t_s"]) == len(r)
     assert len(RrdReader(path).blueprints()) == 1  # with the views of the flight's columns
 
@@ -474,3 +518,59 @@ def test_file_without_rows_still_has_its_blueprint(tmp_path):
     assert s.enabled and rrd_verify(path).returncode == 0
     assert len(RrdReader(path).blueprints()) == 1
     assert "static:/scene/runway/surface" in read_recording(path)
+
+
+# the quantities the issue asks to see (command and response where there is one)
+REQUIRED = ("nz_cmd_g", "nz_g", "phi_cmd_deg", "phi_deg", "r_cmd_dps", "r_dps", "alpha_deg", "beta_deg", "keas_kt", "qbar_psf",
+            "h_rwy_ft", "speedbrake_cmd_deg", *(f"{s}_{k}_deg" for s in vz.SURFACES for k in ("cmd", "pos")))
+
+
+@pytest.fixture(scope="module")
+def seed_gust_recording(tmp_path_factory):
+    """The seed chapter's gust case (25 deg alpha imposed for 3 s at 185 s) flown by the SMC/SMDO
+    through the loop, streamed to a file; cut at 190 s, just after the gust."""
+    from flightctl.autopilot.smc import SmcAutopilot
+    from flightctl.loop import fly
+    from flightctl.scenario import apply_overrides, load_scenario
+
+    sc = apply_overrides(load_scenario("seed-gust"), ["sim.t_max_s=190.0"])
+    path = tmp_path_factory.mktemp("gust") / "seed-gust.rrd"
+    s = vz.LiveStreamer("save", path, name="smc", phase_names=PHASE_NAMES, runway=KSC15)
+    r = fly(sc, SmcAutopilot(), streamer=s)
+    s.close(r)
+    assert s.enabled and s.rows_pushed == len(r)
+    return path, r, read_recording(path)
+
+
+def test_seed_gust_recording_reads_back_column_for_column(seed_gust_recording):
+    path, r, data = seed_gust_recording
+    assert rrd_verify(path).returncode == 0
+    check_every_column(data, "smc", r)
+    cols = list(r.columns)
+    sliding = [c for c in cols if c.startswith("ctl_sigma_")]
+    estimates = [c for c in cols if c.startswith("ctl_dhat_")]
+    assert sliding and estimates  # the SMC's sliding variables and disturbance estimates
+    for col in (*REQUIRED, *sliding, *estimates):
+        t, v = series(data, "smc", col, cols)
+        assert len(t) == len(r) == 190 * 60 + 1, col
+        np.testing.assert_array_equal(v, r[col], err_msg=col)
+    # it is the gust case: the imposed-alpha flag is on for 3 s (one row per 1/60 s) in the file
+    t, on = series(data, "smc", "alpha_imposed_active", cols)
+    assert t[on > 0.5].min() == pytest.approx(185.0, abs=0.02) and np.sum(on > 0.5) == pytest.approx(3 * 60, abs=2)
+    assert len(RrdReader(path).blueprints()) == 1
+
+
+def test_blueprint_views_reference_the_recorded_entities(seed_gust_recording):
+    """Every time-series view of the blueprint names entities of the recording, and every
+    required quantity (and each ctl group) is shown by some view."""
+    _, r, data = seed_gust_recording
+    views = vz.timeseries_views(["smc"], r.columns)
+    shown = {p for _, paths in views for p in paths}
+    assert shown <= {k for k in data if k.startswith("/runs/")}, sorted(shown - set(data))
+    for col in REQUIRED:
+        assert "/" + vz.timeseries_entity("smc", col) in shown, col
+    for g in vz.group_columns(r.columns):
+        if g.startswith("ctl/"):
+            assert f"/runs/smc/ts/{g}" in shown, g
+    titles = [t for t, _ in views]
+    assert "Nz cmd / resp (g)" in titles and "Autopilot sigma" in titles and "Autopilot dhat" in titles
