@@ -27,11 +27,33 @@ import numpy as np
 # ------------------------------------------------------------------------------- constants
 
 TRACKING_CHANNELS: dict[str, tuple[str, str, str]] = {
-    # channel: (measured column, command column, unit)
+    # channel: (measured column, command column, unit); the yaw-rate reference is r_cmd plus the
+    # coordinated-turn rate (command_series)
     "nz": ("nz_g", "nz_cmd_g", "g"),
     "phi": ("phi_deg", "phi_cmd_deg", "deg"),
     "r": ("r_dps", "r_cmd_dps", "deg/s"),
 }
+G0_FPS2 = 32.174
+
+
+def command_series(result, channel: str) -> np.ndarray | None:
+    """The reference a channel is judged against, one value per row (None if its columns are missing).
+
+    Nz and roll: the guidance's command. Yaw rate: the guidance's r_cmd (zero in flight: turn
+    coordination is the autopilot's) plus the body yaw rate of a coordinated turn at the flown bank,
+    ``g sin(phi) cos(theta) / V_TAS`` (the Shuttle DAP's turn-coordination crossfeed), so that neither
+    autopilot is charged for the yaw rate a banked turn needs. Without phi, theta and vtas columns
+    it is r_cmd alone."""
+    meas, cmd, _ = TRACKING_CHANNELS[channel]
+    if cmd not in result.columns:
+        return None
+    ref = np.asarray(result[cmd], dtype=float)
+    if channel == "r" and all(c in result.columns for c in ("phi_deg", "theta_deg", "vtas_fps")):
+        phi = np.radians(np.asarray(result["phi_deg"], dtype=float))
+        theta = np.radians(np.asarray(result["theta_deg"], dtype=float))
+        v = np.maximum(np.asarray(result["vtas_fps"], dtype=float), 50.0)
+        ref = ref + np.degrees(G0_FPS2 * np.sin(phi) * np.cos(theta) / v)
+    return ref
 
 from .allocation import LIMITS_DEG as _LIMITS  # noqa: E402  (NASA's limits, defined once)
 from .allocation import SURFACE_ORDER as SURFACES  # noqa: E402
@@ -172,16 +194,18 @@ def gust_window_start(result) -> float | None:
 
 
 def tracking_errors(result, t0_s: float | None = None, t1_s: float | None = None) -> dict[str, dict]:
-    """Per channel (nz, phi, r): time-weighted RMS and max |measured - command| on [t0, t1]
-    (default: the whole flight, start to touchdown). Channels with missing columns are omitted."""
+    """Per channel (nz, phi, r): time-weighted RMS and max |measured - reference| on [t0, t1]
+    (default: the whole flight, start to touchdown; the reference is :func:`command_series`).
+    Channels with missing columns are omitted."""
     t = np.asarray(result["t_s"], dtype=float)
     a = float(t[0]) if t0_s is None else t0_s
     b = flight_end_s(result) if t1_s is None else t1_s
     out: dict[str, dict] = {}
     for ch, (meas, cmd, unit) in TRACKING_CHANNELS.items():
-        if meas not in result.columns or cmd not in result.columns:
+        ref = command_series(result, ch)
+        if meas not in result.columns or ref is None:
             continue
-        e = np.asarray(result[meas], dtype=float) - np.asarray(result[cmd], dtype=float)
+        e = np.asarray(result[meas], dtype=float) - ref
         tw, ew = cut(t, e, a, b)
         out[ch] = {"rms": _f(time_weighted_rms(tw, ew)), "max_abs": _f(max_abs(ew)), "unit": unit}
     return out

@@ -383,8 +383,9 @@ def _tracking_axes(axes, case: Case, colors, t_range=None):
             sel = slice(None)
             if t_range is not None:
                 sel = (t >= t_range[0]) & (t <= t_range[1])
-            if cmd in run.columns:
-                ax.plot(t[sel], run[cmd][sel], "--", color=colors[c], lw=1.0, label=f"{c} command")
+            ref = M.command_series(run, ch)
+            if ref is not None:
+                ax.plot(t[sel], ref[sel], "--", color=colors[c], lw=1.0, label=f"{c} command")
             if meas in run.columns:
                 ax.plot(t[sel], run[meas][sel], "-", color=colors[c], lw=1.2, label=f"{c} response")
         ax.set_ylabel(f"{label} ({unit})")
@@ -404,7 +405,8 @@ def fig_tracking(case: Case, colors) -> Figure:
         _touchdown_lines(ax, case, colors)
     fig.suptitle(f"{case.scenario}: guidance command and response")
     return Figure("tracking", "Guidance command against response (Nz, roll angle, yaw rate)",
-                  "Dashed: command from the guidance; solid: response. Shaded: gust active; dotted vertical: touchdown.",
+                  "Dashed: command from the guidance (yaw rate: r_cmd plus the coordinated-turn rate g sin(phi) "
+                  "cos(theta)/V at the flown bank); solid: response. Shaded: gust active; dotted vertical: touchdown.",
                   f"{_slug(case.scenario)}-tracking.png", _png(fig))
 
 

@@ -213,3 +213,23 @@ def test_run_metrics_is_json_ready_and_compare_gives_ratios():
     assert "smc vs pid" in text and "ratio 0.25" in text
     with pytest.raises(ValueError, match="no samples"):
         run_metrics(make_result([]))
+
+
+def test_yaw_rate_reference_is_the_coordinated_turn_rate():
+    """A steady coordinated turn (phi 30 deg, theta 5 deg, 600 ft/s): the body yaw rate a turn needs is
+    r = g sin(phi) cos(theta) / V (closed form, 1.53035 deg/s); flying it is no error, r = 0 is all error."""
+    from flightctl.metrics import command_series
+
+    t = np.linspace(0.0, 10.0, 11)
+    r_turn = math.degrees(32.174 * math.sin(math.radians(30.0)) * math.cos(math.radians(5.0)) / 600.0)
+    assert r_turn == pytest.approx(1.53035, abs=1e-5)
+    cols = dict(phi_deg=np.full(11, 30.0), theta_deg=np.full(11, 5.0), vtas_fps=np.full(11, 600.0),
+                r_cmd_dps=np.zeros(11))
+    coordinated = make_result(t, {}, r_dps=np.full(11, r_turn), **cols)
+    assert np.allclose(command_series(coordinated, "r"), r_turn)
+    assert tracking_errors(coordinated)["r"]["rms"] == pytest.approx(0.0, abs=1e-12)
+    flat = make_result(t, {}, r_dps=np.zeros(11), **cols)
+    assert tracking_errors(flat)["r"]["max_abs"] == pytest.approx(r_turn, rel=1e-12)
+    # without attitude and airspeed columns the reference is the guidance's r_cmd alone
+    bare = make_result(t, {}, r_dps=np.zeros(11))
+    assert np.array_equal(command_series(bare, "r"), bare["r_cmd_dps"])

@@ -46,7 +46,10 @@ def make_run(scenario: str, controller: str, gust: bool = True) -> RunResult:
     cols["phi_cmd_deg"] = 10.0 * np.sin(t / 3.0)
     cols["phi_deg"] = cols["phi_cmd_deg"] + (0.5 if controller == "smc" else 1.0)
     cols["r_cmd_dps"] = np.zeros(n)
-    cols["r_dps"] = np.full(n, 0.1 if controller == "smc" else 0.3)
+    cols["vtas_fps"] = np.full(n, 600.0)
+    # the yaw-rate reference is r_cmd plus the coordinated-turn rate at the flown bank (theta 0 here)
+    r_turn = np.degrees(32.174 * np.sin(np.radians(cols["phi_deg"])) / 600.0)
+    cols["r_dps"] = r_turn + (0.1 if controller == "smc" else 0.3)
     cols["alpha_deg"] = 8.0 + np.where((t >= GUST_T0) & (t <= GUST_T1), 10.0, 0.0) * gust
     cols["wind_down_fps"] = np.where((t >= GUST_T0) & (t <= GUST_T1), -50.0, 0.0) * gust
     for s in M.SURFACES:
