@@ -261,6 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_bench_parser(sub)
     _add_report_parsers(sub)  # compare, report
+    from .sweep import add_sweep_parser
+
+    add_sweep_parser(sub)
     return ap
 
 
