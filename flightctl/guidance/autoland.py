@@ -88,12 +88,13 @@ class AutolandGuidance:
             self.hold_done = True
         if (self.phase == PH_FLARE and not self.hold_done and self.nz_hold is not None
                 and (self.holding or (h - g.h_td_ft < pr.H_FLARE_HOLD_FT and s.hdot_fps < 0.0))):
-            # last feet (ground effect): hold the load factor (at most NZ_FLARE_HOLD_MAX_G); no feedback
+            # last feet (ground effect): hold NZ_FLARE_HOLD_G; no feedback
             # on the gear-height motion; released for good if the vehicle climbs
             if not self.holding:
                 self.holding = True
-                # never hold a push-over: entered from a float at 0.95 g the hold built 5-6 ft/s of sink
-                self.nz_hold = _clamp(self.nz_hold, pr.NZ_FLARE_HOLD_MIN_G, pr.NZ_FLARE_HOLD_MAX_G)
+                # 1 g, never the last command: a held 0.95 g push-over (entered from a float) built
+                # 5-6 ft/s of sink, and a held pull floats
+                self.nz_hold = pr.NZ_FLARE_HOLD_G
             self.h_ref_ft, self.hdot_ref_fps = h, g.flare_hdot_ref_fps(h) - self._slow_sink_fps(s)
             # a gentle sink-rate correction on top of the held load factor (only ever upward, capped),
             # so that a downdraft in the last feet does not turn into a hard touchdown
