@@ -123,10 +123,11 @@ def format_summary(summary: list[dict], seeds: Sequence[int]) -> str:
     return "\n".join(lines)
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+def _write_text(path: Path, text: str) -> None:
+    """Atomically, as run results are written (flightctl.results)."""
+    from .results import _atomic_write
+
+    _atomic_write(path, lambda p: Path(p).write_text(text))
 
 
 def run_sweep(scenarios: Sequence[str], controllers: Sequence[str], seeds: Sequence[int],
@@ -168,9 +169,9 @@ def run_sweep(scenarios: Sequence[str], controllers: Sequence[str], seeds: Seque
         w.writeheader()
         for r in rows:
             w.writerow({**r, "failed_limits": ";".join(r["failed_limits"])})
-        _atomic_write(d / "sweep.csv", buf.getvalue())
-        _atomic_write(d / "sweep.json", json.dumps(out, indent=2) + "\n")
-        _atomic_write(d / "sweep.md", format_summary(out["summary"], seeds) + "\n")
+        _write_text(d / "sweep.csv", buf.getvalue())
+        _write_text(d / "sweep.json", json.dumps(out, indent=2) + "\n")
+        _write_text(d / "sweep.md", format_summary(out["summary"], seeds) + "\n")
     return out
 
 
