@@ -25,6 +25,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Sequence
 
+from flightctl.flight.results import write_text_atomic
+
 MAX_SEEDS = 10000
 TD_KEYS = ("sink_rate_fps", "keas_kt", "x_rwy_ft", "y_rwy_ft", "phi_deg", "beta_deg")
 
@@ -125,13 +127,6 @@ def format_summary(summary: list[dict], seeds: Sequence[int]) -> str:
     return "\n".join(lines)
 
 
-def _write_text(path: Path, text: str) -> None:
-    """Atomically, as run results are written (flightctl.flight.results)."""
-    from flightctl.flight.results import _atomic_write
-
-    _atomic_write(path, lambda p: Path(p).write_text(text))
-
-
 def run_sweep(scenarios: Sequence[str], controllers: Sequence[str], seeds: Sequence[int],
               out_dir: str | os.PathLike | None = None, overrides: Sequence[str] = (), jobs: int = 1,
               show_progress: bool = True) -> dict:
@@ -171,7 +166,7 @@ def run_sweep(scenarios: Sequence[str], controllers: Sequence[str], seeds: Seque
         w.writeheader()
         for r in rows:
             w.writerow({**r, "failed_limits": ";".join(r["failed_limits"])})
-        _write_text(d / "sweep.csv", buf.getvalue())
-        _write_text(d / "sweep.json", json.dumps(out, indent=2) + "\n")
-        _write_text(d / "sweep.md", format_summary(out["summary"], seeds) + "\n")
+        write_text_atomic(d / "sweep.csv", buf.getvalue())
+        write_text_atomic(d / "sweep.json", json.dumps(out, indent=2) + "\n")
+        write_text_atomic(d / "sweep.md", format_summary(out["summary"], seeds) + "\n")
     return out

@@ -245,6 +245,51 @@ def cmd_sweep(args) -> int:
     return EXIT_OK
 
 
+def _pick(text: str | None, available: dict, what: str) -> list:
+    if text is None:
+        return list(available.values())
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in available]
+    if bad or not names:
+        raise ValueError(f"--{what} = {text!r}: {', '.join(bad) or 'nothing given'} not known; allowed: {', '.join(available)}")
+    return [available[n] for n in names]
+
+
+def cmd_maneuvers(args) -> int:
+    from flightctl.analysis import maneuvers as M
+    from flightctl.analysis.compare import parse_controllers
+    from flightctl.control import make_autopilot
+    from flightctl.flight.results import write_text_atomic
+
+    if args.list:
+        for c in M.CONDITIONS:
+            print(f"condition {c.name}")
+        for m in M.MANEUVERS:
+            print(f"maneuver {m.name}")
+        return EXIT_OK
+    try:
+        controllers = parse_controllers(args.controllers)
+        for ctl in controllers:
+            make_autopilot(ctl)
+        conditions = _pick(args.conditions, {c.name: c for c in M.CONDITIONS}, "conditions")
+        maneuvers = _pick(args.maneuvers, {m.name: m for m in M.MANEUVERS}, "maneuvers")
+        turbulence = _pick(args.turbulence, {t: t for t in M.TURBULENCE}, "turbulence")
+        if not 0 <= args.seed <= 2**32 - 1:
+            raise ValueError(f"--seed = {args.seed} is out of range [0, 4294967295]")
+        out = Path(args.out) if args.out else None
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+    except (ValueError, OSError) as exc:
+        return error(str(exc))
+    records = M.run_maneuvers(controllers, conditions, maneuvers, turbulence, seed=args.seed)
+    table = M.format_table(records)
+    if out is not None:
+        write_text_atomic(out / "maneuvers.json", json.dumps(records, indent=1) + "\n")
+        write_text_atomic(out / "maneuvers.md", table + "\n")
+    print(json.dumps(records, indent=1) if args.json else table)
+    return EXIT_OK
+
+
 # ----------------------------------------------------------------------------- replay, bench
 def cmd_replay(args) -> int:
     from flightctl.viz.rerun import replay

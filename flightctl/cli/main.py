@@ -83,6 +83,17 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     r.add_argument("--out", required=True, help="report directory")
 
+    mv = command("maneuvers", "handling maneuvers with identical commands for every autopilot (Nz steps, bank steps "
+                 "and reversals, a yaw-rate command) from trimmed glides, in calm air and light turbulence", c.cmd_maneuvers)
+    mv.add_argument("--controllers", default="smc,pid", help="comma separated (default smc,pid)")
+    mv.add_argument("--conditions", default=None, help="comma separated condition names (default: all; see --list)")
+    mv.add_argument("--maneuvers", default=None, help="comma separated maneuver names (default: all)")
+    mv.add_argument("--turbulence", default="calm,light", help="calm, light or both (default calm,light)")
+    mv.add_argument("--seed", type=int, default=1, help="turbulence seed (default 1)")
+    mv.add_argument("--out", default=None, help="also write DIR/maneuvers.md and DIR/maneuvers.json")
+    mv.add_argument("--json", action="store_true", help="print the records as JSON instead of the table")
+    mv.add_argument("--list", action="store_true", help="list the conditions and maneuvers and exit")
+
     s = command("sweep", "fly scenarios x controllers over many turbulence seeds and summarise the outcomes", c.cmd_sweep)
     s.add_argument("scenarios", nargs="*", help="scenario names or files (default: nominal)")
     s.add_argument("--seeds", default="1-10", help="seeds: 1-20, 1,4,9 or 1-5,10 (default 1-10)")

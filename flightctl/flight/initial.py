@@ -27,6 +27,7 @@ def initial_condition(sim: Simulation, scenario) -> InitialCondition:
             x_rwy_ft=ini.x_rwy_ft, y_rwy_ft=ini.y_rwy_ft, h_rwy_ft=ini.h_rwy_ft, psi_rwy_deg=ini.psi_rwy_deg,
             gamma_deg=ini.gamma_deg, mach=ini.mach, keas_kt=ini.keas_kt, alpha_deg=alpha, phi_deg=ini.phi_deg,
             surfaces_deg=dict(zip(SURFACE_ORDER, mixer.allocate(de, 0.0, 0.0, 0.0).commands_deg)),
+            gear_down=ini.gear_down,
         )
 
     def res(x):

@@ -33,6 +33,7 @@ import math
 import platform
 import time
 from dataclasses import dataclass
+from operator import itemgetter
 
 import numpy as np
 
@@ -116,14 +117,17 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     index = {p.name: i for i, p in enumerate(parts)}
     nxt = [p.start(ctx) for p in parts]
     monitor.start(ctx)
-    follow = [(i, tuple(index[f] for f in p.follows)) for i, p in enumerate(parts) if p.follows]
+    # followers are due with their leaders; itemgetter picks the leaders' (and the state readers')
+    # next steps in one C call (this runs at every due step: keep it cheap)
+    follow = [(i, itemgetter(*(index[f] for f in p.follows), index[p.follows[0]])) for i, p in enumerate(parts) if p.follows]
     truth_users = [i for i, p in enumerate(parts) if p.needs_truth]
+    truth_next = itemgetter(*truth_users, truth_users[0])
     steps = [p.step for p in parts]
 
     def reschedule() -> tuple[int, int]:
         for i, leaders in follow:
-            nxt[i] = min(nxt[j] for j in leaders)
-        return min(nxt), min(nxt[i] for i in truth_users)
+            nxt[i] = min(leaders(nxt))
+        return min(nxt), min(truth_next(nxt))
 
     k_next, k_truth = reschedule()
     sim_step, read_state, monitor_step = sim.step, sim.read_state, monitor.step

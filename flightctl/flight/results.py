@@ -113,6 +113,12 @@ class RunResult:
         return cls(columns=columns, summary=summary, phase_names=phase_names)
 
 
+def write_text_atomic(path: str | os.PathLike, text: str) -> None:
+    """Write a text file atomically (complete or not at all)."""
+    path = Path(path)
+    _atomic_write(path, lambda p: Path(p).write_text(text))
+
+
 def _atomic_write(path: Path, writer) -> None:
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     os.close(fd)

@@ -44,6 +44,7 @@ class InitialState:
     mach: float | None = None
     keas_kt: float | None = None
     phi_deg: float = 0.0
+    gear_down: bool = False
 
 
 @dataclass(frozen=True)
@@ -190,7 +191,7 @@ _REQUIRED = object()
 
 @dataclass(frozen=True)
 class _F:
-    kind: str  # "float", "int", "str", "enum"
+    kind: str  # "float", "int", "str", "enum", "bool"
     default: Any = None  # None: optional (absent -> None); _REQUIRED: must be given
     lo: float | None = None
     hi: float | None = None
@@ -204,6 +205,8 @@ class _F:
             return "one of " + ", ".join(f'"{c}"' for c in self.choices)
         if self.kind == "str":
             return "a string"
+        if self.kind == "bool":
+            return "true or false"
         noun = "an integer" if self.kind == "int" else "a number"
         if self.lo is None and self.hi is None:
             return noun
@@ -236,6 +239,7 @@ INITIAL_SCHEMA: dict[str, _F] = {
     "keas_kt": _num(150, 450, doc="equivalent airspeed (exactly one of mach, keas_kt)"),
     "gamma_deg": _num(-40, 10, _REQUIRED, doc="flight-path angle (negative descending)"),
     "phi_deg": _num(-90, 90, 0.0, doc="bank angle"),
+    "gear_down": _F("bool", False, doc="landing gear down and locked at the start (approach and landing starts)"),
 }
 
 RUNWAY_SCHEMA: dict[str, _F] = {
@@ -346,6 +350,10 @@ class _Ctx:
 
 
 def _check_value(ctx: _Ctx, key: str, spec: _F, v: Any) -> Any:
+    if spec.kind == "bool":
+        if not isinstance(v, bool):
+            raise ctx.err(key, f"= {_fmt(v)} has type {_tname(v)}; expected {spec.allowed()}")
+        return v
     if spec.kind in ("str", "enum"):
         if not isinstance(v, str):
             raise ctx.err(key, f"= {_fmt(v)} has type {_tname(v)}; expected {spec.allowed()}")

@@ -25,6 +25,7 @@ import math
 from flightctl.guidance import profiles
 from flightctl.guidance.autoland import AutolandGuidance
 from flightctl.guidance.taem import PH_PREFINAL, TaemGuidance
+from flightctl.guidance.wind_estimate import WindEstimator
 from flightctl.core.state import GuidanceCommand, VehicleState
 
 PHASE_NAMES = [
@@ -55,7 +56,8 @@ class Guidance:
         if not (0.1 <= taem_rate_hz <= 100.0 and 0.1 <= al_rate_hz <= 100.0):
             raise ValueError("Guidance: rates must lie in [0.1, 100] Hz")
         self.taem = TaemGuidance(side=hac_side)
-        self.al = AutolandGuidance()
+        self.wind = WindEstimator(profiles.WIND_TAU_S)
+        self.al = AutolandGuidance(wind=self.wind)
         self.taem_rate_hz = taem_rate_hz
         self.al_rate_hz = al_rate_hz
         self.cmd = GuidanceCommand()
@@ -70,11 +72,17 @@ class Guidance:
     def reset(self, state: VehicleState | None = None) -> None:
         self.taem.reset()
         self.al.reset()
+        self.wind.reset()
         self.cmd = GuidanceCommand(nz_cmd_g=1.0, phase=1)
         self.t_last = None
         self.phase = 1
         if state is not None:
             self.taem.side = self.taem.forced_side or self.taem.choose_side(state)
+            # the gear is never retracted: a flight that starts with it down keeps it down
+            self.al.gear_down = state.gear_pos_norm > 0.5
+            # a flight that starts on the approach (inside the A/L windows) starts in A/L
+            if self._al_ready(state):
+                self.phase = _AL_FIRST_PHASE
 
     def needs_update(self, t_s: float) -> bool:
         """True when a new command is due at time t_s (1/rate_hz after the last update)."""
@@ -90,7 +98,7 @@ class Guidance:
             return True
         if s.h_rwy_ft > profiles.H_AL_MAX_FT:
             return False
-        dh = s.h_rwy_ft - g.ogs_height_ft(s.x_rwy_ft)
+        dh = s.h_rwy_ft - g.ogs_height_ft(s.x_rwy_ft - self.al.dx_aim_ft)
         dgam = s.gamma_deg + g.gamma_ogs_deg
         return (abs(s.y_rwy_ft) < profiles.Y_AL_WINDOW_FT and abs(dh) < profiles.H_AL_WINDOW_FT
                 and abs(dgam) < profiles.GAMMA_AL_WINDOW_DEG)
@@ -100,12 +108,16 @@ class Guidance:
             return self.cmd
         t_prev = self.t_last
         self.t_last = state.t_s
+        self.wind.update(state)
         c = self.cmd
         if self.phase < _AL_FIRST_PHASE:
             nz, phi, sb, ph = self.taem.step(state)
+            self.al.wind_allowance(state.h_rwy_ft)
             if ph == PH_PREFINAL and self._al_ready(state):
                 self.phase = _AL_FIRST_PHASE
+                gear, dx, dv = self.al.gear_down, self.al.dx_aim_ft, self.al.dv_kt
                 self.al.reset()
+                self.al.gear_down, self.al.dx_aim_ft, self.al.dv_kt = gear, dx, dv
                 self.al.sb_cmd = sb
                 self.al.t_prev = t_prev  # rate limits continue across the handover
                 self.al.dnz = nz - math.cos(math.radians(state.gamma_deg)) / max(
@@ -113,7 +125,7 @@ class Guidance:
             else:
                 self.phase = ph
                 c.nz_cmd_g, c.phi_cmd_deg, c.speedbrake_cmd_deg = nz, phi, sb
-                c.gear_down, c.r_cmd_dps, c.phase = False, 0.0, ph
+                c.gear_down, c.r_cmd_dps, c.phase = self.al.gear_down, 0.0, ph
                 return c
         nz, phi, sb, gear, ph = self.al.step(state)
         self.phase = ph

@@ -40,8 +40,9 @@ def default_geometry() -> ApproachGeometry:
 
 
 class AutolandGuidance:
-    def __init__(self, geometry: ApproachGeometry | None = None):
+    def __init__(self, geometry: ApproachGeometry | None = None, wind=None):
         self.geom = geometry or default_geometry()
+        self.wind = wind  # a WindEstimator (flightctl.guidance.wind_estimate), or None: no wind allowance
         self.reset()
 
     def reset(self) -> None:
@@ -58,13 +59,28 @@ class AutolandGuidance:
         self.hold_done = False
         self.h_ref_ft = 0.0
         self.hdot_ref_fps = 0.0
+        self.dx_aim_ft = 0.0  # the geometry's shift along the runway for the wind (+ toward the runway end)
+        self.dv_kt = 0.0  # the speed targets' headwind allowance
+        self.wind_frozen = False
+
+    def wind_allowance(self, h_ft: float) -> None:
+        """Aim-point shift and speed allowance from the current wind estimate (frozen low down)."""
+        if self.wind is None or self.wind_frozen:
+            return
+        hw = self.wind.headwind_kt
+        self.dx_aim_ft = _clamp(pr.K_AIM_FT_PER_KT * hw, -pr.DX_AIM_MAX_FT, pr.DX_AIM_MAX_FT)
+        self.dv_kt = _clamp(pr.K_V_HEADWIND * hw, 0.0, pr.DV_HEADWIND_MAX_KT)
+        if h_ft < pr.H_AIM_FREEZE_FT:
+            self.wind_frozen = True
 
     def step(self, s) -> tuple[float, float, float, bool, int]:
         """Returns (nz_cmd_g, phi_cmd_deg, speedbrake_cmd_deg, gear_down, phase)."""
         g = self.geom
         dt = 0.0 if self.t_prev is None else max(s.t_s - self.t_prev, 0.0)
         self.t_prev = s.t_s
-        x, h = s.x_rwy_ft, s.h_rwy_ft
+        h = s.h_rwy_ft
+        self.wind_allowance(h)
+        x = s.x_rwy_ft - self.dx_aim_ft  # along the (wind-shifted) geometry
         vx = max(s.vx_rwy_fps, 1.0)
         if s.wow or h <= g.h_td_ft:
             self.phase = PH_ROLLOUT
@@ -156,11 +172,11 @@ class AutolandGuidance:
 
     def _speedbrake(self, s, h, dt):
         if self.phase == PH_OGS:
-            err = s.keas_kt - pr.KEAS_OGS_KT
+            err = s.keas_kt - (pr.KEAS_OGS_KT + self.dv_kt)
             target_base = pr.SB_NOM_OGS_DEG
             kp, ki, sb_max = pr.K_SB_KEAS, pr.KI_SB_KEAS, pr.SB_MAX_DEG
         else:
-            err = s.keas_kt - pr.keas_reference_kt(h)
+            err = s.keas_kt - (pr.keas_reference_kt(h) + self.dv_kt)
             target_base = pr.SB_FINAL_DEG
             kp, ki, sb_max = pr.K_SB_KEAS_FINAL, 0.0, pr.SB_MAX_LANDING_DEG
             if self.phase == PH_FLARE:

@@ -33,6 +33,18 @@ SB_MAX_LANDING_DEG = 30.0  # wing-flap trim limit at alpha 12-18 deg (docs 2.3)
 SB_MAX_FLARE_DEG = 15.0
 SB_RATE_DPS = 10.0
 
+# wind-aware approach (the Shuttle moved its aim point for headwinds): the whole A/L geometry moves
+# K_AIM_FT_PER_KT along the runway per kt of estimated headwind (a tailwind moves it back), and the
+# speed targets from the OGS on gain K_V_HEADWIND kt per kt of headwind (half the headwind, the
+# airliners' approach-speed additive: a headwind that dies toward the ground takes that much speed);
+# both are frozen below H_AIM_FREEZE_FT, above the preflare
+K_AIM_FT_PER_KT = 30.0
+DX_AIM_MAX_FT = 1500.0
+K_V_HEADWIND = 0.5
+DV_HEADWIND_MAX_KT = 15.0
+H_AIM_FREEZE_FT = 1500.0
+WIND_TAU_S = 5.0
+
 # A/L interface: TAEM prefinal hands over below H_AL_MAX_FT inside the windows, always below H_AL_FORCE_FT
 H_AL_MAX_FT = 12000.0
 H_AL_FORCE_FT = 5000.0
