@@ -111,3 +111,54 @@ def test_telemetry_holds_the_seed_figures_signals():
     for n in ("sigma_nz", "sigma_phi", "s_nz", "s_phi", "dhat_nz", "dhat_phi", "p_c_dps", "q_c_dps", "r_c_total_dps",
               "sigma_p", "sigma_q", "sigma_r", "s_p", "s_q", "s_r", "dhat_p", "dhat_q", "dhat_r", "L_c_rps2", "M_c_rps2", "N_c_rps2"):
         assert n in names
+
+
+def test_conditions_hold_over_the_gain_schedule():
+    """K_Nz and K_M scale with sqrt(qbar/qbar_ref) in [gain_scale_min, gain_scale_max]: condition (b)
+    at the largest scale (K_N 1.5 against K_Nz 1.3 x 1.2 = 1.56) and (c) against the largest K_Nz."""
+    with pytest.raises(SmcConfigError, match=re.escape("condition (b)") + ".*gain scale 1.2"):
+        SmcAutopilot(SmcConfig(k_r=1.5))
+    SmcAutopilot(SmcConfig(k_r=1.5, qbar_ref_psf=0.0))  # constant gains: 1.5 > 1.3 holds
+    with pytest.raises(SmcConfigError, match=re.escape("condition (c)")):
+        SmcAutopilot(SmcConfig(tau_nz=0.65))  # 1/0.65 = 1.54 < 1.3 x 1.2
+    with pytest.raises(SmcConfigError, match="estimate_filters"):
+        SmcConfig(estimate_filters="ffx").check()
+
+
+@pytest.mark.parametrize("zeta", [0.6, 1.0, 1.6])
+def test_command_model_is_the_exact_second_order_step(zeta):
+    """x'' = wn^2 (c - x) - 2 zeta wn x' from rest: x(t) against the closed-form step response
+    (Ogata, Modern Control Engineering, 5.3), sampled at the autopilot's step."""
+    from flightctl.control.smc_autopilot import _Reference
+
+    wn, dt = 4.0, 1.0 / 60.0
+    ref = _Reference(wn, zeta)
+    ref.reset(0.0)
+    for k in range(1, 121):
+        x = ref.step(1.0, dt)
+        t = k * dt
+        if zeta < 1.0:
+            wd = wn * math.sqrt(1 - zeta * zeta)
+            exact = 1 - math.exp(-zeta * wn * t) * (math.cos(wd * t) + zeta / math.sqrt(1 - zeta * zeta) * math.sin(wd * t))
+        elif zeta == 1.0:
+            exact = 1 - math.exp(-wn * t) * (1 + wn * t)
+        else:
+            r = math.sqrt(zeta * zeta - 1)
+            s1, s2 = -wn * (zeta - r), -wn * (zeta + r)
+            exact = 1 + (s2 * math.exp(s1 * t) - s1 * math.exp(s2 * t)) / (s1 - s2)
+        assert x == pytest.approx(exact, abs=1e-12)
+
+
+def test_onboard_direct_lift_against_jsbsim(sim):
+    """CN per virtual pitch deg through NASA's mixer (flightctl.control.effectiveness, the known
+    direct lift of the SMC's Nz channel) against a central difference of JSBSim's CL, CD at 250 KEAS,
+    +/-1 deg about zero virtual pitch as the table is (NASA's flap tables kink at 0)."""
+    mixer, m = NasaMixer(), EffectivenessModel()
+    cn = []
+    for de in (-1.0, 1.0):
+        surf = dict(zip(("left_wing_flap", "right_wing_flap", "left_upper_body_flap", "right_upper_body_flap",
+                         "left_lower_body_flap", "right_lower_body_flap", "rudder"), mixer.allocate(de, 0, 0, 0).commands_deg))
+        st = sim.initialize(InitialCondition(-3e4, 0, 8000, 0, -14, keas_kt=250.0, alpha_deg=9.0, surfaces_deg=surf))
+        a = math.radians(9.0)
+        cn.append(sim.get("CL") * math.cos(a) + sim.get("CD") * math.sin(a))
+    assert m.cn_pitch_per_deg(st.mach, 9.0, 0.0) == pytest.approx((cn[1] - cn[0]) / 2.0, rel=0.05)

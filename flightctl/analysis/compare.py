@@ -135,11 +135,19 @@ def run_matrix(scenarios: Sequence[str], controllers: Sequence[str], out_dir: st
     return res
 
 
+DEFAULT_SEEDS = tuple(range(101, 111))
+"""The report's outcomes over turbulence seeds: ten seeds that no tuning used (docs/tuning.md)."""
+
+
 def compare(scenarios: Sequence[str] | None = None, controllers: Sequence[str] | None = None,
             out_dir: str | os.PathLike = "runs/compare", overrides: Sequence[str] = (), jobs: int = 1,
-            show_progress: bool = True):
-    """Fly the matrix, then write the report from the saved runs. Returns (MatrixResult, ReportPaths)."""
-    from flightctl.analysis.report import load_runs, write_report
+            show_progress: bool = True, seeds: Sequence[int] = DEFAULT_SEEDS, maneuvers: bool = True):
+    """Fly the matrix, then write the report from the saved runs. Returns (MatrixResult, ReportPaths).
+
+    Beside the single flights the report shows every scenario's outcomes over ``seeds`` (a sweep:
+    pass rates with Wilson intervals, the touchdown scatter; none if empty) and, with ``maneuvers``,
+    the handling maneuvers flown with identical commands by every controller."""
+    from flightctl.analysis.report import Extras, load_runs, write_report
 
     scenarios = list(scenarios or DEFAULT_SCENARIOS)
     controllers = list(controllers or DEFAULT_CONTROLLERS)
@@ -147,6 +155,16 @@ def compare(scenarios: Sequence[str] | None = None, controllers: Sequence[str] |
     keys = [k for k in ((s.name, c) for s in load_matrix_scenarios(scenarios, overrides) for c in controllers)
             if k in mres.run_dirs]
     runs = load_runs([mres.run_dirs[k] for k in keys])
+    extras = Extras(seeds=list(seeds), controllers=list(controllers))
+    if seeds:
+        from flightctl.analysis.sweep import run_sweep
+
+        extras.sweep_rows = run_sweep(scenarios, controllers, list(seeds), Path(out_dir) / "sweep", overrides, jobs,
+                                      show_progress)["rows"]
+    if maneuvers:
+        from flightctl.analysis.maneuvers import run_maneuvers
+
+        extras.maneuvers = run_maneuvers(controllers)
     paths = write_report(runs, out_dir, controllers=controllers, errors=mres.errors,
-                         run_dirs={k: str(mres.run_dirs[k]) for k in keys})
+                         run_dirs={k: str(mres.run_dirs[k]) for k in keys}, extras=extras)
     return mres, paths

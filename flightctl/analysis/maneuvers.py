@@ -207,12 +207,18 @@ def _fmt(v, nd=2) -> str:
     return "-" if v is None else f"{v:.{nd}f}"
 
 
+TABLE_HEAD = ["controller", "condition", "maneuver", "turbulence", "rise s", "overshoot %", "settling s", "steady error",
+              "surface rate RMS deg/s", "settled rate RMS deg/s"]
+
+
+def table_rows(records: list[dict]) -> tuple[list[str], list[list[str]]]:
+    """(head, rows) of the records' table."""
+    return TABLE_HEAD, [[r["controller"], r["condition"], r["maneuver"], r["turbulence"], _fmt(r["rise_s"]),
+                         _fmt(r["overshoot_pct"], 1), _fmt(r["settling_s"]), _fmt(r["steady_error"], 3),
+                         _fmt(r["surface_rate_rms_dps"]), _fmt(r.get("settled_surface_rate_rms_dps"))] for r in records]
+
+
 def format_table(records: list[dict]) -> str:
     """A markdown table of the records."""
-    lines = ["| controller | condition | maneuver | turbulence | rise s | overshoot % | settling s | steady error | surface rate RMS deg/s | settled rate RMS deg/s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in records:
-        lines.append(f"| {r['controller']} | {r['condition']} | {r['maneuver']} | {r['turbulence']} | {_fmt(r['rise_s'])} "
-                     f"| {_fmt(r['overshoot_pct'], 1)} | {_fmt(r['settling_s'])} | {_fmt(r['steady_error'], 3)} "
-                     f"| {_fmt(r['surface_rate_rms_dps'])} | {_fmt(r.get('settled_surface_rate_rms_dps'))} |")
-    return "\n".join(lines)
+    head, rows = table_rows(records)
+    return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + ["| " + " | ".join(r) + " |" for r in rows])

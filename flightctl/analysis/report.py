@@ -725,10 +725,29 @@ def _overview(cases: Sequence[Case]) -> tuple[list[str], list[list[str]]]:
     return head, rows
 
 
-def render_markdown(cases: Sequence[Case], title: str) -> str:
+OUTCOMES_NOTE = ("One flight in turbulence is one sample: the share of flights inside every touchdown limit over "
+                 "turbulence seeds, with the Wilson 95 % interval, is the number to compare. Both autopilots' free "
+                 "parameters come from the one tuning protocol of docs/tuning.md (tools/tune.py); each is scored "
+                 "against the command it is given.")
+MANEUVERS_NOTE = ("Identical scripted commands for every autopilot from the same trimmed glides "
+                  "(flightctl.analysis.maneuvers): rise 10-90 %, overshoot, 2 % settling, steady error, surface "
+                  "rate RMS (after settling in the last column).")
+
+
+def render_markdown(cases: Sequence[Case], title: str, extras: "Extras | None" = None) -> str:
     out = [f"# {title}", "", "Numbers: flightctl.analysis.metrics (time-weighted, trapezoid; whole flight = start to touchdown; "
            "gust window = [t0, t0 + 20 s] from the first gust_start event). Ratios are first/other controller.", ""]
     out += ["## Overview", "", _md_table(*_overview(cases)), ""]
+    if extras is not None and extras.outcomes:
+        from flightctl.analysis import outcomes as O
+
+        out += [f"## Outcomes over turbulence seeds ({extras.seeds_text})", "", OUTCOMES_NOTE, "",
+                _md_table(*O.table(extras.outcomes)), ""]
+        out += [f"![touchdowns {sc}](figures/outcomes-{_slug(sc)}.png)" for sc in extras.scenarios] + [""]
+    if extras is not None and extras.maneuvers:
+        from flightctl.analysis.maneuvers import format_table
+
+        out += ["## Handling maneuvers", "", MANEUVERS_NOTE, "", format_table(extras.maneuvers), ""]
     for case in cases:
         out += [f"## {case.scenario}", "", "**Headline**", ""]
         out += [f"- {h}" for h in case.headline] or ["- (one controller only: no comparison)"]
@@ -740,13 +759,27 @@ def render_markdown(cases: Sequence[Case], title: str) -> str:
     return "\n".join(out) + "\n"
 
 
-def render_html(cases: Sequence[Case], title: str) -> str:
+def render_html(cases: Sequence[Case], title: str, extras: "Extras | None" = None) -> str:
     e = html.escape
     out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{e(title)}</title><style>{CSS}</style></head><body>",
            f"<h1>{e(title)}</h1>",
            "<p>Numbers: flightctl.analysis.metrics (time-weighted, trapezoid; whole flight = start to touchdown; gust window = "
            "[t0, t0 + 20 s] from the first gust_start event). Ratios are first/other controller.</p>",
            "<h2>Overview</h2>", _html_table(*_overview(cases))]
+    if extras is not None and extras.outcomes:
+        from flightctl.analysis import outcomes as O
+
+        out += [f"<h2 id='outcomes'>Outcomes over turbulence seeds ({e(extras.seeds_text)})</h2>", f"<p>{e(OUTCOMES_NOTE)}</p>",
+                _html_table(*O.table(extras.outcomes))]
+        for sc, png in extras.scatter.items():
+            b64 = base64.b64encode(png).decode("ascii")
+            out.append(f"<figure id='fig-outcomes-{e(_slug(sc))}'><h3>{e(sc)}: touchdowns</h3>"
+                       f"<img alt='touchdowns {e(sc)}' src='data:image/png;base64,{b64}'>"
+                       "<figcaption>Every flight's touchdown against the limit box (o inside every limit, x outside).</figcaption></figure>")
+    if extras is not None and extras.maneuvers:
+        from flightctl.analysis.maneuvers import table_rows
+
+        out += ["<h2 id='maneuvers'>Handling maneuvers</h2>", f"<p>{e(MANEUVERS_NOTE)}</p>", _html_table(*table_rows(extras.maneuvers))]
     for case in cases:
         sid = _slug(case.scenario)
         out.append(f"<h2 id='case-{e(sid)}'>{e(case.scenario)}</h2>")
@@ -761,6 +794,34 @@ def render_html(cases: Sequence[Case], title: str) -> str:
                        f"<figcaption>{e(f.caption)}</figcaption></figure>")
     out.append("</body></html>")
     return "\n".join(out) + "\n"
+
+
+@dataclass
+class Extras:
+    """What the report shows beside the single flights: the sweep's rows (outcomes over seeds) and
+    the handling maneuvers' records."""
+
+    sweep_rows: list = field(default_factory=list)
+    seeds: list = field(default_factory=list)
+    maneuvers: list = field(default_factory=list)
+    controllers: list = field(default_factory=list)
+    outcomes: list = field(default_factory=list)
+    scatter: dict = field(default_factory=dict)
+    scenarios: list = field(default_factory=list)
+
+    @property
+    def seeds_text(self) -> str:
+        s = sorted(self.seeds)
+        return f"{len(s)} seeds, {s[0]}-{s[-1]}" if s else "no seeds"
+
+    def prepare(self) -> None:
+        from flightctl.analysis import outcomes as O
+
+        if self.sweep_rows:
+            self.outcomes = O.outcome_rows(self.sweep_rows, self.controllers)
+            self.scenarios = [o["scenario"] for o in self.outcomes if o["controller"] == self.outcomes[0]["controller"]]
+            cols = _colors(self.controllers)
+            self.scatter = {sc: O.scatter_png(self.sweep_rows, sc, cols) for sc in dict.fromkeys(self.scenarios)}
 
 
 @dataclass
@@ -792,7 +853,7 @@ def _install(tmp: Path, out: Path, names: Sequence[str]) -> None:
 def write_report(runs: Iterable[RunResult], out_dir: str | os.PathLike, *, title: str | None = None,
                  controllers: Sequence[str] | None = None, errors: Mapping[tuple[str, str], str] | None = None,
                  run_dirs: Mapping[tuple[str, str], str] | None = None,
-                 window_s: float = M.GUST_WINDOW_S) -> ReportPaths:
+                 window_s: float = M.GUST_WINDOW_S, extras: Extras | None = None) -> ReportPaths:
     """Compute, draw and write the report into ``out_dir`` (created; other content kept).
     ``errors``: (scenario, controller) -> message for pairs that have no run (shown as errors)."""
     runs = list(runs)
@@ -813,10 +874,17 @@ def write_report(runs: Iterable[RunResult], out_dir: str | os.PathLike, *, title
             for f in case.figures:
                 (tmp / "figures" / f.filename).write_bytes(f.png)
         _write_csv(tmp / "metrics.csv", metrics_rows(cases))
-        (tmp / "metrics.json").write_text(json.dumps(_jsonable(report_json(cases, run_dirs)), indent=2,
-                                                     allow_nan=True, default=str) + "\n")
-        (tmp / "report.md").write_text(render_markdown(cases, title))
-        (tmp / "report.html").write_text(render_html(cases, title))
+        doc = report_json(cases, run_dirs)
+        if extras is not None:
+            extras.controllers = extras.controllers or order_controllers([r for c in cases for r in c.runs], controllers)
+            extras.prepare()
+            for sc, png in extras.scatter.items():
+                (tmp / "figures" / f"outcomes-{_slug(sc)}.png").write_bytes(png)
+            doc["outcomes"] = {"seeds": sorted(extras.seeds), "summary": extras.outcomes}
+            doc["maneuvers"] = extras.maneuvers
+        (tmp / "metrics.json").write_text(json.dumps(_jsonable(doc), indent=2, allow_nan=True, default=str) + "\n")
+        (tmp / "report.md").write_text(render_markdown(cases, title, extras))
+        (tmp / "report.html").write_text(render_html(cases, title, extras))
         _install(tmp, out, ("metrics.csv", "metrics.json", "report.md", "report.html"))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -28,7 +28,7 @@ from typing import Sequence
 from flightctl.flight.results import write_text_atomic
 
 MAX_SEEDS = 10000
-TD_KEYS = ("sink_rate_fps", "keas_kt", "x_rwy_ft", "y_rwy_ft", "phi_deg", "beta_deg")
+TD_KEYS = ("sink_rate_fps", "keas_kt", "x_rwy_ft", "y_rwy_ft", "phi_deg", "beta_deg", "theta_deg")
 
 
 def parse_seeds(text: str) -> list[int]:

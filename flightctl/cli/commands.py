@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Callable, Sequence
@@ -184,9 +185,13 @@ def cmd_compare(args) -> int:
     from flightctl.flight.scenario import ScenarioError
 
     try:
+        from flightctl.analysis.sweep import parse_seeds
+
         controllers = parse_controllers(args.controllers)
+        seeds = [] if args.seeds.strip().lower() == "none" else parse_seeds(args.seeds)
+        jobs = args.jobs if args.jobs is not None else max(1, os.cpu_count() or 1)
         mres, paths = compare(args.scenarios or list(DEFAULT_SCENARIOS), controllers, args.out, args.set,
-                              args.jobs, show_progress=not args.no_progress)
+                              jobs, show_progress=not args.no_progress, seeds=seeds, maneuvers=not args.no_maneuvers)
     except (ScenarioError, ValueError) as exc:
         return error(str(exc))
     for (sc, ctl), status in sorted(mres.statuses.items()):

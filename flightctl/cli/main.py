@@ -74,7 +74,10 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--controllers", default="smc,pid", help="comma separated (default smc,pid)")
     m.add_argument("--out", default="runs/compare", help="report directory (default runs/compare)")
     m.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override in every scenario")
-    m.add_argument("--jobs", type=int, default=1, help="parallel flight processes (default 1)")
+    m.add_argument("--jobs", type=int, default=None, help="parallel flight processes (default: the number of CPUs)")
+    m.add_argument("--seeds", default="101-110",
+                   help="turbulence seeds of the outcomes table and scatter (default 101-110; 'none': single flights only)")
+    m.add_argument("--no-maneuvers", action="store_true", help="leave the handling maneuvers out of the report")
     m.add_argument("--no-progress", action="store_true", help="no progress bar")
     m.add_argument("--rerun", action="store_true", help="show the gust cases in a Rerun viewer after flying")
     m.add_argument("--rerun-save", metavar="FILE.rrd", default=None, help="write the gust cases to a Rerun recording")

@@ -49,6 +49,7 @@ PHI_SETTLED_DEG = 1.0  # the bank integrator runs once the bank reference is thi
 
 
 ROLL_AMPLITUDE_REF_DEG = 5.0
+LOW_SPEED_MACH = (0.32, 0.42)  # low_speed_gain_scales: in full below the first, none above the second
 
 
 def roll_effectiveness_factor(speedbrake_deg: float) -> float:
@@ -198,7 +199,14 @@ class PidAutopilot:
         phi_tau_s: float = 0.6,
         t_aw_s: float = 0.3,
         phi_cmd_max_deg: float = 75.0,
+        gain_scales: dict[str, float] | None = None,
+        low_speed_gain_scales: dict[str, float] | None = None,
     ):
+        """``gain_scales``: factors on the scheduled gains by name (GAIN_KEYS), e.g. {"kn": 1.2};
+        ``low_speed_gain_scales``: further factors at the schedule's low-speed end, in full at and
+        below Mach LOW_SPEED_MACH[0] (the 200-KEAS design point) and fading linearly to none at
+        LOW_SPEED_MACH[1] (about 280 KEAS near the ground). Both are the tuning protocol's free
+        parameters (tools/tune.py, docs/tuning.md); 1 where not given."""
         for nm, v, lo, hi in (("rate_hz", rate_hz, 1.0, 1000.0), ("nz_rate_gps", nz_rate_gps, 0.01, 100.0),
                               ("phi_rate_dps", phi_rate_dps, 0.1, 1000.0), ("phi_tau_s", phi_tau_s, 0.02, 10.0),
                               ("t_aw_s", t_aw_s, 0.01, 100.0),
@@ -206,6 +214,18 @@ class PidAutopilot:
             if not lo <= v <= hi:
                 raise ValueError(f"PidAutopilot: {nm} = {v} is out of range [{lo}, {hi}]")
         self.schedule = schedule if schedule is not None else load_schedule()
+        def check(name, scales):
+            scales = dict(scales or {})
+            for k, v in scales.items():
+                if k not in GAIN_KEYS:
+                    raise ValueError(f"PidAutopilot: {name} key {k!r} is not a gain; allowed: {', '.join(GAIN_KEYS)}")
+                if not 0.05 <= v <= 20.0:
+                    raise ValueError(f"PidAutopilot: {name}[{k!r}] = {v} is out of range [0.05, 20]")
+            return tuple(float(scales.get(k, 1.0)) for k in GAIN_KEYS)
+
+        self.gain_scales = check("gain_scales", gain_scales)
+        self.low_speed_gain_scales = check("low_speed_gain_scales", low_speed_gain_scales)
+        self._scaled_gains = any(v != 1.0 for v in self.gain_scales + self.low_speed_gain_scales)
         self.rate_hz = float(rate_hz)
         self.nz_rate_gps = float(nz_rate_gps)
         self.phi_rate_dps = float(phi_rate_dps)
@@ -234,7 +254,7 @@ class PidAutopilot:
         the first output is the trim: ``pitch_trim_deg`` if given, else ``trim_virtual_deg``
         (set by the loop), else the trim table at the state's Mach and alpha and the commanded
         speedbrake; lateral trim zero unless ``trim_virtual_deg`` says otherwise."""
-        self.schedule.gains_into(state.mach, state.qbar_psf, self.g)
+        self._gains(state)
         self.nz_f = state.nz_g
         self.phi_f = _clamp(state.phi_deg, -self.phi_cmd_max_deg, self.phi_cmd_max_deg)
         known = self.trim_virtual_deg
@@ -264,6 +284,16 @@ class PidAutopilot:
         o.pitch_deg = o.roll_deg = o.yaw_deg = 0.0
         o.speedbrake_deg = cmd.speedbrake_cmd_deg
 
+    def _gains(self, state: VehicleState) -> None:
+        """The scheduled gains at the state, times the gain scales, into self.g."""
+        g = self.g
+        self.schedule.gains_into(state.mach, state.qbar_psf, g)
+        if self._scaled_gains:
+            m0, m1 = LOW_SPEED_MACH
+            w = 1.0 if state.mach <= m0 else 0.0 if state.mach >= m1 else (m1 - state.mach) / (m1 - m0)
+            for i, (f, fl) in enumerate(zip(self.gain_scales, self.low_speed_gain_scales)):
+                g[i] *= f * (1.0 + w * (fl - 1.0))
+
     @staticmethod
     def _r_ref(state: VehicleState, cmd: GuidanceCommand) -> float:
         """Yaw-rate reference, rad/s: command + turn coordination + roll about the velocity vector."""
@@ -277,7 +307,7 @@ class PidAutopilot:
         if not dt_s > 0.0:
             raise ValueError(f"PidAutopilot.step: dt_s = {dt_s} must be > 0")
         g = self.g
-        self.schedule.gains_into(state.mach, state.qbar_psf, g)
+        self._gains(state)
         kq, kn, ki, kphi, kp, kphii, kr, kb, kbi, kari = g
         # roll gains designed with the speedbrake closed: divided by the mixer's roll
         # effectiveness factor (twice the rolling moment per degree once the speedbrake is open)

@@ -133,6 +133,10 @@ class SmcConfig:
     # and the Nz command model's frequency scale with sqrt(qbar / qbar_ref) (the short-period
     # frequency's scaling), clamped to [gain_scale_min, gain_scale_max]; qbar_ref_psf 0: constant
     qbar_ref_psf: float = 300.0
+    # K_L scales the same way (scaled_roll): at low dynamic pressure the same roll-acceleration demand
+    # takes more deflection, and a fixed K_L drove the rate-limited body flaps into a roll limit
+    # cycle in moderate turbulence in the flare (docs/smc_autopilot.md)
+    scaled_roll: bool = True
     gain_scale_min: float = 0.6
     gain_scale_max: float = 1.2
     # angle-of-attack protection on the pitch-rate command (not in the seed): below alpha_min or
@@ -159,7 +163,8 @@ class SmcConfig:
     def gains_at(self, scale: float) -> dict[str, float]:
         """The sliding-surface gains at a gain scale (K_Nz and K_M scale with sqrt(qbar / qbar_ref)
         between gain_scale_min and gain_scale_max; the others are constant)."""
-        return {"K_Nz": self.k_nz * scale, "K_phi": self.k_phi, "K_L": self.k_p, "K_M": self.k_q * scale, "K_N": self.k_r}
+        return {"K_Nz": self.k_nz * scale, "K_phi": self.k_phi, "K_L": self.k_p * (scale if self.scaled_roll else 1.0),
+                "K_M": self.k_q * scale, "K_N": self.k_r}
 
     def check(self) -> None:
         """Conditions (a)-(c) of sec. 8.3.3 at every flight condition of the gain schedule (the
@@ -510,7 +515,7 @@ class SmcAutopilot:
         cr = self._k_cr * p_rps * q_rps
         qbar = max(s.qbar_psf, 1.0)
         m_air = self._airframe_qdot(s, qbar)
-        L_c = ff[2] + dp - cp + c.k_p * sp
+        L_c = ff[2] + dp - cp + (gs if c.scaled_roll else 1.0) * c.k_p * sp
         M_c = ff[3] + dq - cq - m_air + gs * c.k_q * sq
         N_c = ff[4] + dr - cr + c.k_r * sr
         self.L_c, self.M_c, self.N_c = L_c, M_c, N_c

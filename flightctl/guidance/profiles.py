@@ -19,10 +19,10 @@ H_CG_TOUCHDOWN_FT = 6.7  # CG height with the main gear on the runway: aircraft/
 X_AIM_OGS_FT = -6500.0  # OGS aim point (before the threshold)
 KEAS_OGS_KT = 307.0
 SB_NOM_OGS_DEG = 20.0
-R_PREFLARE_FT = 20000.0  # circular pull-up, ~0.4 g incremental at 300 KEAS
+R_PREFLARE_FT = 26000.0  # circular pull-up, ~0.3 g incremental at 300 KEAS: starts near 1,650 ft (the Shuttle closed the loop from 1,700 ft)
 GAMMA_IGS_DEG = 1.5
 X_AIM_IGS_FT = 1000.0
-H_FLARE_FT = 60.0
+H_FLARE_FT = 40.0
 SINK_TD_FPS = 1.5
 KEAS_FLARE_FLOAT_KT = 195.0  # below this EAS the flare accepts more sink (touchdown target 195 KEAS)
 K_SINK_SLOW_FPS_PER_KT = 0.07  # ft/s of extra reference sink per kt below it
@@ -35,13 +35,15 @@ SB_RATE_DPS = 10.0
 
 # wind-aware approach (the Shuttle moved its aim point for headwinds): the whole A/L geometry moves
 # K_AIM_FT_PER_KT along the runway per kt of estimated headwind (a tailwind moves it back), and the
-# speed targets from the OGS on gain K_V_HEADWIND kt per kt of headwind (half the headwind, the
-# airliners' approach-speed additive: a headwind that dies toward the ground takes that much speed);
-# both are frozen below H_AIM_FREEZE_FT, above the preflare
-K_AIM_FT_PER_KT = 30.0
+# speed targets from the OGS on gain K_V_HEADWIND kt per kt of headwind, up to DV_HEADWIND_MAX_KT
+# (a headwind that dies toward the ground takes that much airspeed with it, and flying the same
+# ground path in a steady headwind is a shallower glide through the air: both cost speed at the
+# touchdown; a tailwind gets no reduction, the speedbrake takes the excess); both are frozen below
+# H_AIM_FREEZE_FT, above the preflare
+K_AIM_FT_PER_KT = 15.0
 DX_AIM_MAX_FT = 1500.0
-K_V_HEADWIND = 0.5
-DV_HEADWIND_MAX_KT = 15.0
+K_V_HEADWIND = 1.0
+DV_HEADWIND_MAX_KT = 25.0
 H_AIM_FREEZE_FT = 1500.0
 WIND_TAU_S = 5.0
 
@@ -147,9 +149,9 @@ RTG_FT = (0.0, 10000.0, 20000.0, 30000.0, 38000.0, 60000.0, 90000.0, 120000.0, 1
 E_NOM_FT = (3984, 5410, 9525, 13710, 17115, 24231, 34300, 44933, 55635, 85523, 119817, 148799, 172513, 192049, 208688, 223673, 231416, 231416, 231416, 231416)
 E_STURN_DELTA_FT = (0, 0, 0, 0, 0, 17646, 27728, 53006, 74949, 74949, 74949, 74949, 74949, 74949, 74949, 74949, 74949, 74949, 74949, 74949)
 H_REF_FT = (0, 1274, 4914, 8553, 11465, 18993, 27489, 35531, 43786, 49635, 60012, 69018, 76812, 83423, 88872, 93158, 95000, 95000, 95000, 95000)
-SB_FINAL_DEG = 0.0
+SB_FINAL_DEG = 15.0
 KEAS_REF_H_FT = (5.0, 10.0, 20.0, 40.0, 80.0, 150.0, 300.0, 600.0, 1000.0, 1500.0, 2000.0, 2500.0)
-KEAS_REF_KT = (186.2, 196.8, 212.9, 231.0, 252.0, 275.8, 290.8, 301.4, 306.1, 307.0, 307.1, 307.1)
+KEAS_REF_KT = (196.6, 209.2, 223.1, 235.9, 255.4, 272.8, 286.8, 298.5, 304.9, 306.7, 307.1, 307.1)
 # END GENERATED ----------------------------------------------------------------------
 
 
