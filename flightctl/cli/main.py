@@ -60,12 +60,19 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run directories (timeseries.parquet + summary.json)")
     rep.add_argument("--save", metavar="FILE.rrd", default=None, help="write a recording instead of opening a viewer")
     rep.add_argument("--spawn", action="store_true", help="also open a viewer when --save is given")
+    rep.add_argument("--web", action="store_true",
+                     help="serve Rerun's web viewer with the recording and print the address to open (until Ctrl-C)")
+    rep.add_argument("--web-port", type=int, default=9090, metavar="PORT", help="the web viewer's HTTP port (default 9090)")
+    rep.add_argument("--grpc-port", type=int, default=9876, metavar="PORT", help="the recording's gRPC port with --web (default 9876)")
+    rep.add_argument("--align", choices=("flight", "touchdown"), default="flight",
+                     help="overlay the runs on flight time (default) or on time to touchdown")
 
     b = command("bench", "time the closed loop against bare JSBSim (ratios, memory)", c.cmd_bench)
     b.add_argument("--scenario", default="nominal")
     b.add_argument("--seconds", type=float, default=None, help="fly only this long (default: the whole flight)")
     b.add_argument("--repeat", type=int, default=5)
-    b.add_argument("--cases", default="floor,pid,smc,smc+rrd")
+    b.add_argument("--cases", default=",".join(("engine", "floor", "pid", "smc", "smc+rrd")),
+                   help="comma separated, any of engine, floor, pid, smc, smc+rrd (default: all)")
     b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     b.add_argument("--json", action="store_true")
 
@@ -79,6 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="turbulence seeds of the outcomes table and scatter (default 101-110; 'none': single flights only)")
     m.add_argument("--no-maneuvers", action="store_true", help="leave the handling maneuvers out of the report")
     m.add_argument("--no-progress", action="store_true", help="no progress bar")
+    m.add_argument("--force", action="store_true",
+                   help="fly every pair again (default: reuse complete runs of the same scenario, controller and version)")
     m.add_argument("--rerun", action="store_true", help="show the gust cases in a Rerun viewer after flying")
     m.add_argument("--rerun-save", metavar="FILE.rrd", default=None, help="write the gust cases to a Rerun recording")
     _add_strict(m)
