@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
+from flightctl.flight.scenario import load_scenarios as load_matrix_scenarios
+
 DEFAULT_SCENARIOS = ("nominal", "seed-gust")
 DEFAULT_CONTROLLERS = ("smc", "pid")
 
@@ -52,22 +54,6 @@ def parse_controllers(text: str | Sequence[str] | None) -> list[str]:
     if len(set(names)) != len(names):
         raise ValueError(f"--controllers = {text!r}: a controller is listed twice")
     return names
-
-
-def load_matrix_scenarios(names: Sequence[str], overrides: Sequence[str] = ()):
-    """Resolve and validate every scenario (with the overrides) before anything flies."""
-    from flightctl.core.runway import RUNWAYS
-    from flightctl.flight.scenario import apply_overrides, load_scenario
-
-    out = []
-    for n in names:
-        sc = load_scenario(n, known_runways=RUNWAYS)
-        if overrides:
-            sc = apply_overrides(sc, list(overrides), known_runways=RUNWAYS)
-        out.append(sc)
-    if len({s.name for s in out}) != len(out):
-        raise ValueError(f"scenarios {list(names)}: a scenario is listed twice")
-    return out
 
 
 def reusable_run(run_dir: str | os.PathLike, scenario, controller: str):

@@ -60,7 +60,7 @@ def sweep_flight(scenario_name: str, overrides: Sequence[str], controller: str, 
     worker processes can import it; it never raises for a flight that crashes or diverges."""
     from flightctl.flight import loop
     from flightctl.control import make_autopilot
-    from flightctl.analysis.compare import load_matrix_scenarios
+    from flightctl.flight.scenario import load_scenarios as load_matrix_scenarios
 
     (sc,) = load_matrix_scenarios([scenario_name], list(overrides) + [f"seed={seed}"])
     from flightctl.analysis.metrics import attach_metrics
@@ -133,7 +133,7 @@ def run_sweep(scenarios: Sequence[str], controllers: Sequence[str], seeds: Seque
     """Fly the sweep; returns ``{"seeds", "rows", "summary"}`` and writes the files if ``out_dir``."""
     from tqdm import tqdm
 
-    from flightctl.analysis.compare import load_matrix_scenarios
+    from flightctl.flight.scenario import load_scenarios as load_matrix_scenarios
     from flightctl.analysis.workers import check_jobs, worker_pool
     from flightctl.control import make_autopilot
     from flightctl.flight.initial import preflight

@@ -20,7 +20,7 @@ import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Sequence
 
 from flightctl.core.resources import scenario_dir as shipped_scenario_dir
 from flightctl.environment.wind import GUST_AXES, TURB_MODELS, TURBULENCE_PRESETS
@@ -926,3 +926,19 @@ def schema_markdown() -> str:
     add("events.N.", ALPHA_EVENT_SCHEMA, skip=("kind",), note="alpha_imposed: ")
     add("events.N.", COSINE_EVENT_SCHEMA, skip=("kind",), note="cosine: ")
     return "\n".join(lines) + "\n"
+
+
+def load_scenarios(names: Sequence[str], overrides: Sequence[str] = ()) -> list:
+    """Resolve and validate every scenario (with the overrides) before anything flies; a scenario
+    listed twice is refused."""
+    from flightctl.core.runway import RUNWAYS
+
+    out = []
+    for n in names:
+        sc = load_scenario(n, known_runways=RUNWAYS)
+        if overrides:
+            sc = apply_overrides(sc, list(overrides), known_runways=RUNWAYS)
+        out.append(sc)
+    if len({s.name for s in out}) != len(out):
+        raise ValueError(f"scenarios {list(names)}: a scenario is listed twice")
+    return out
