@@ -30,7 +30,7 @@ APPROACH_START = ("initial.x_rwy_ft=-33975.0", "initial.y_rwy_ft=0.0", "initial.
                   "initial.psi_rwy_deg=0.0", "initial.keas_kt=300.0", "initial.gamma_deg=-20.0", "initial.phi_deg=0.0")
 """The shipped ``approach`` scenario's start (on the 20 deg outer glideslope at 10,000 ft)."""
 
-W_MARGIN, M_WANT, W_FAIL, W_CRASH, W_REFUSED = 10.0, 0.3, 3.0, 20.0, 100.0
+W_MARGIN, M_WANT, W_FAIL, W_CRASH, W_REFUSED = 10.0, 0.3, 10.0, 30.0, 100.0
 W_NZ, W_PHI, W_RATE = 5.0, 0.2, 0.1
 
 
@@ -159,8 +159,10 @@ def evaluate(controller: str, values: dict[str, float], scenarios: Sequence[str]
 
 
 def tune(controller: str, scenarios: Sequence[str], seeds: Sequence[int], evaluations: int = 40,
-         mapper: Callable = map, progress: Callable | None = None, start: dict[str, float] | None = None) -> dict:
-    """Nelder-Mead over the controller's free parameters; returns the best evaluation and the history."""
+         mapper: Callable = map, progress: Callable | None = None, start: dict[str, float] | None = None,
+         extra: Sequence[str] = ()) -> dict:
+    """Nelder-Mead over the controller's free parameters; returns the best evaluation and the history
+    (``extra``: further scenario overrides of every training flight)."""
     from scipy.optimize import minimize
 
     space = SPACES.get(controller)
@@ -181,7 +183,7 @@ def tune(controller: str, scenarios: Sequence[str], seeds: Sequence[int], evalua
             return W_REFUSED
         if len(history) >= evaluations:
             return min(e.cost for e in history)  # budget spent: stop exploring
-        ev = evaluate(controller, vals, scenarios, seeds, mapper)
+        ev = evaluate(controller, vals, scenarios, seeds, mapper, extra)
         history.append(ev)
         if progress is not None:
             progress(len(history), ev)

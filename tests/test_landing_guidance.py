@@ -1,0 +1,132 @@
+"""Wind-aware approach and flare (docs/guidance.md, "Wind" and "Flare"): the wind estimate against the
+closed-form kinematics, the aim-point and speed allowance, the flare hold's load factor, the gear
+latch and the scripted guidance of the handling maneuvers."""
+
+import math
+
+import pytest
+
+from flightctl.core.state import VehicleState
+from flightctl.guidance import profiles as pr
+from flightctl.guidance.autoland import PH_FLARE, AutolandGuidance
+from flightctl.guidance.scripted import ScriptedGuidance
+from flightctl.guidance.wind_estimate import KT_PER_FPS, WindEstimator, air_velocity_rwy_fps
+
+D2R = math.pi / 180.0
+
+
+def _air_state(t=0.0, vtas=400.0, alpha=8.0, beta=2.0, phi=10.0, theta=-5.0, psi=3.0, wind=(0.0, 0.0, 0.0), **kw):
+    """A state whose ground velocity is its air velocity (from the attitude) plus ``wind`` (runway
+    x, y, down; the velocity of the air)."""
+    s = VehicleState(t_s=t, vtas_fps=vtas, alpha_deg=alpha, beta_deg=beta, phi_deg=phi, theta_deg=theta,
+                     psi_rwy_deg=psi, **kw)
+    ax, ay, az = air_velocity_rwy_fps(s)
+    s.vx_rwy_fps, s.vy_rwy_fps, s.hdot_fps = ax + wind[0], ay + wind[1], -(az + wind[2])
+    return s
+
+
+def test_air_velocity_is_the_rotated_body_vector():
+    # wings level, no sideslip, pitch = alpha (level flight): the air velocity lies along the heading
+    s = VehicleState(vtas_fps=300.0, alpha_deg=6.0, theta_deg=6.0, psi_rwy_deg=30.0)
+    x, y, z = air_velocity_rwy_fps(s)
+    assert x == pytest.approx(300.0 * math.cos(30 * D2R), abs=1e-9)
+    assert y == pytest.approx(300.0 * math.sin(30 * D2R), abs=1e-9)
+    assert z == pytest.approx(0.0, abs=1e-9)
+    # the rotation keeps the speed whatever the attitude
+    s = VehicleState(vtas_fps=250.0, alpha_deg=17.0, beta_deg=-4.0, phi_deg=35.0, theta_deg=-12.0, psi_rwy_deg=-80.0)
+    assert math.hypot(*air_velocity_rwy_fps(s)) == pytest.approx(250.0, rel=1e-12)
+
+
+def test_wind_estimate_recovers_the_wind_and_its_signs():
+    est = WindEstimator(tau_s=5.0)
+    # 20 ft/s of air moving toward -x (against the landing direction: a headwind) and 10 ft/s toward
+    # +y (from the left: a crosswind from the left is negative)
+    est.update(_air_state(wind=(-20.0, 10.0, 0.0)))
+    assert est.headwind_kt == pytest.approx(20.0 * KT_PER_FPS, abs=1e-9)
+    assert est.crosswind_kt == pytest.approx(-10.0 * KT_PER_FPS, abs=1e-9)
+
+
+def test_wind_estimate_filters_with_its_time_constant():
+    # a wind step after the first sample: the discrete first-order filter's closed form
+    tau, dt, n = 5.0, 0.1, 50
+    est = WindEstimator(tau_s=tau)
+    est.update(_air_state(t=0.0))
+    for i in range(1, n + 1):
+        est.update(_air_state(t=i * dt, wind=(-30.0, 0.0, 0.0)))
+    k = dt / (tau + dt)
+    assert est.wx_fps == pytest.approx(-30.0 * (1.0 - (1.0 - k) ** n), rel=1e-9)
+    with pytest.raises(ValueError, match="tau_s"):
+        WindEstimator(tau_s=0.0)
+
+
+class _Wind:
+    def __init__(self, headwind_kt):
+        self.headwind_kt = headwind_kt
+
+
+@pytest.mark.parametrize("hw, dx, dv", [
+    (10.0, 10.0 * pr.K_AIM_FT_PER_KT, 10.0 * pr.K_V_HEADWIND),
+    (40.0, min(40.0 * pr.K_AIM_FT_PER_KT, pr.DX_AIM_MAX_FT), pr.DV_HEADWIND_MAX_KT),
+    (-25.0, -25.0 * pr.K_AIM_FT_PER_KT, 0.0),  # a tailwind moves the aim point back, no speed reduction
+])
+def test_wind_allowance_and_its_freeze(hw, dx, dv):
+    al = AutolandGuidance(wind=_Wind(hw))
+    al.wind_allowance(5000.0)
+    assert (al.dx_aim_ft, al.dv_kt) == (pytest.approx(dx), pytest.approx(dv))
+    al.wind_allowance(pr.H_AIM_FREEZE_FT - 1.0)  # the last update: frozen from here on
+    al.wind.headwind_kt = 0.0
+    al.wind_allowance(500.0)
+    assert (al.dx_aim_ft, al.dv_kt) == (pytest.approx(dx), pytest.approx(dv))
+
+
+def test_speed_allowance_raises_the_ogs_speed_target():
+    al = AutolandGuidance(wind=_Wind(12.0))
+    al.wind_allowance(8000.0)
+    s = VehicleState(keas_kt=pr.KEAS_OGS_KT + 12.0 * pr.K_V_HEADWIND)  # exactly on the raised target
+    al.sb_cmd = pr.SB_NOM_OGS_DEG
+    assert al._speedbrake(s, 8000.0, 0.0) == pytest.approx(pr.SB_NOM_OGS_DEG)
+
+
+def _flare_state(h, hdot, theta, phi=0.0, t=0.0, keas=200.0):
+    return VehicleState(t_s=t, x_rwy_ft=1500.0, h_rwy_ft=h, hdot_fps=hdot, vx_rwy_fps=330.0, keas_kt=keas,
+                        theta_deg=theta, phi_deg=phi, alpha_deg=theta, gamma_deg=0.0, vtas_fps=330.0)
+
+
+@pytest.mark.parametrize("theta, phi", [(14.0, 0.0), (19.0, 0.0), (15.0, 4.0)])
+def test_flare_hold_commands_level_flight_at_its_attitude(theta, phi):
+    # Vertical acceleration from the body-axis specific forces: hddot = g (nx sin(theta) +
+    # nz cos(theta) cos(phi) - 1); with the flare's body-x specific force near zero, hddot = 0 needs
+    # nz = 1 / (cos(theta) cos(phi)): 3 % above 1 g at 14 deg, 6 % at 19 deg.
+    al = AutolandGuidance()
+    al.phase = PH_FLARE
+    al.nz_hold = 1.0
+    h = al.geom.h_td_ft + pr.H_FLARE_HOLD_FT - 1.0
+    # sinking exactly at the flare's reference: no sink-rate correction on top of the hold
+    s = _flare_state(h, 0.0, theta, phi)
+    s.hdot_fps = al.geom.flare_hdot_ref_fps(h) - al._slow_sink_fps(s)
+    nz = al.step(s)[0]
+    assert al.holding
+    assert nz == pytest.approx(1.0 / (math.cos(theta * D2R) * math.cos(phi * D2R)), rel=1e-12)
+
+
+def test_gear_latches_down():
+    al = AutolandGuidance()
+    s = _flare_state(pr.H_GEAR_FT - 10.0, -10.0, 5.0, t=0.0)
+    assert al.step(s)[3] is True
+    s2 = _flare_state(pr.H_GEAR_FT + 400.0, 20.0, 5.0, t=0.1)  # a climb back above the gear height
+    assert al.step(s2)[3] is True
+
+
+def test_scripted_guidance_depends_on_time_only():
+    steps = [(1.0, "nz_g", 0.3), (2.0, "phi_deg", 20.0), (3.0, "nz_g", -0.3), (4.0, "r_dps", 0.5)]
+    a, b = ScriptedGuidance(steps, nz_base_g=0.98), ScriptedGuidance(steps, nz_base_g=0.98)
+    assert a.command_at(0.5) == (0.98, 0.0, 0.0)
+    assert a.command_at(2.5) == (pytest.approx(1.28), 20.0, 0.0)
+    assert a.command_at(4.0) == (pytest.approx(0.68), 20.0, 0.5)
+    # two very different vehicles get the same command history
+    for t in (0.0, 1.0, 2.0, 3.5):
+        ca = a.step(VehicleState(t_s=t, nz_g=3.0, phi_deg=-40.0))
+        cb = b.step(VehicleState(t_s=t, nz_g=-1.0, phi_deg=60.0, h_rwy_ft=1.0))
+        assert (ca.nz_cmd_g, ca.phi_cmd_deg, ca.r_cmd_dps) == (cb.nz_cmd_g, cb.phi_cmd_deg, cb.r_cmd_dps)
+    with pytest.raises(ValueError, match="channel"):
+        ScriptedGuidance([(1.0, "q_dps", 1.0)])
