@@ -111,6 +111,12 @@ class SmcConfig:
     # Nz channel's known rate: without it the Nz observer takes the surfaces' own lift for a
     # disturbance and closes a fast loop through it (the lifting body's elevons sit aft of the CG)
     known_direct_lift: bool = True
+    # the outer channels' known rate from the *commanded* body rates [p_c, q_c] (so that the outer
+    # observers also estimate, and the outer loop corrects, the inner loop's tracking error), back to
+    # the measured rates while a rate command or a virtual surface saturates (anti-windup). Off: it
+    # made the 0.3 g Nz steps 20-30 % overshoot at three of the four maneuver conditions (the outer
+    # observer then carries the inner loop's lag); docs/smc_autopilot.md
+    outer_known_from_commands: bool = False
     # turn coordination: the seed's r_SAS = (g/U) sin(phi) (8.57), plus the bank command's rate
     # (the command model's) times tan(alpha) with stability_axis_roll, so that a commanded roll
     # turns about the velocity vector rather than the body axis (at the flare's 15-20 deg of alpha
@@ -429,6 +435,7 @@ class SmcAutopilot:
         self.ch_r.reset(0.0, acc[2] + cr)
         self.ch_p.lam, self.ch_q.lam, self.ch_r.lam = acc[0] + cp, acc[1] + cq + m_air, acc[2] + cr
         self.p_c, self.q_c = s.p_rps, s.q_rps
+        self._saturated = False
         self.r_sas = G0_FPS2 / max(s.vtas_fps, 50.0) * math.sin(s.phi_deg * DEG)
         if self.cfg.stability_axis_roll:
             self.r_sas += s.p_rps * math.tan(min(max(s.alpha_deg, 0.0), 25.0) * DEG)
@@ -483,14 +490,22 @@ class SmcAutopilot:
         # alpha protection: alpha_dot ~ q, so bound q_c by the rate that returns alpha inside
         p_rps, q_rps, r_rps = s.p_rps, s.q_rps, s.r_rps
         alpha_pred = s.alpha_deg + c.alpha_lead_s * q_rps / DEG
+        limited = self._saturated
         if alpha_pred < c.alpha_min_deg:
             q_c = max(q_c, c.k_alpha * (c.alpha_min_deg - alpha_pred) * DEG)
+            limited = True
         elif alpha_pred > c.alpha_max_deg:
             q_c = min(q_c, -c.k_alpha * (alpha_pred - c.alpha_max_deg) * DEG)
+            limited = True
         self.p_c, self.q_c = p_c, q_c
-        # known parts held over the next interval (8.51, with the known kinematics)
-        self.ch_nz.lam = b_p * p_rps + b_q * q_rps + f_nz
-        self.ch_phi.lam = c21 * p_rps + c22 * q_rps + f_phi
+        # known parts held over the next interval (8.51, with the known kinematics): from the rate
+        # commands unless one is limited or a virtual surface sat at its stop last step
+        if c.outer_known_from_commands and not limited and -pmax < p_c < pmax and -qmax < q_c < qmax:
+            pk, qk = p_c, q_c
+        else:
+            pk, qk = p_rps, q_rps
+        self.ch_nz.lam = b_p * pk + b_q * qk + f_nz
+        self.ch_phi.lam = c21 * pk + c22 * qk + f_phi
         # ---------------------------------------------------------- inner loop
         u = max(s.vtas_fps, 50.0)
         self.r_sas = G0_FPS2 / u * math.sin(s.phi_deg * DEG)
@@ -525,6 +540,7 @@ class SmcAutopilot:
         pitch = (b10 * L_c + b11 * M_c + b12 * N_c) / qbar
         yaw = (b20 * L_c + b21 * M_c + b22 * N_c) / qbar
         lim = VIRTUAL_LIMIT_DEG
+        self._saturated = not (-lim < pitch < lim and -lim < roll < lim)
         pitch = -lim if pitch < -lim else lim if pitch > lim else pitch
         roll = -lim if roll < -lim else lim if roll > lim else roll
         yaw = -lim if yaw < -lim else lim if yaw > lim else yaw
