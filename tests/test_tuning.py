@@ -40,6 +40,13 @@ def test_every_space_holds_its_defaults_inside_its_bounds():
             assert p.lo < p.default < p.hi, (name, p)
             assert p.from_unit(p.to_unit(p.default)) == pytest.approx(p.default, rel=1e-12)
         T.make(name, {p.name: p.default for p in space})  # the defaults are a valid autopilot
+    # the spaces' defaults are the shipped autopilots
+    from flightctl.control import make_autopilot
+
+    assert T.make("smc", {}).cfg == make_autopilot("smc").cfg
+    pid, shipped = T.make("pid", {}), make_autopilot("pid")
+    assert (pid.gain_scales, pid.low_speed_gain_scales, pid.nz_rate_gps) == (
+        shipped.gain_scales, shipped.low_speed_gain_scales, shipped.nz_rate_gps)
 
 
 def test_refused_configuration_costs_w_refused_without_flying():
@@ -57,7 +64,7 @@ def test_tune_on_a_tiny_training_set():
     hist = res["history"]
     assert len(hist) == 3
     space = {p.name: p for p in T.SPACES["pid"]}
-    assert hist[0].values == pytest.approx({n: p.default for n, p in space.items()})  # starts from the defaults
+    assert hist[0].values == {n: p.default for n, p in space.items()}  # starts exactly from the defaults
     assert res["default"] is hist[0]
     assert res["best"].cost == min(e.cost for e in hist) <= hist[0].cost
     for e in hist:

@@ -65,9 +65,9 @@ SPACES: dict[str, tuple[Param, ...]] = {
     # command prefilter (flightctl.control.pid.PidAutopilot); *_low: further factors at the
     # schedule's low-speed end (the flare), fading out by 280 KEAS
     "pid": (
-        Param("kn", 0.5, 2.5, 1.0), Param("kn_low", 0.5, 3.0, 1.0), Param("ki_low", 0.5, 3.0, 1.0),
-        Param("kq_low", 0.6, 2.0, 1.0), Param("kphi", 0.5, 2.0, 1.0), Param("kp", 0.5, 2.0, 1.0),
-        Param("nz_rate_gps", 0.5, 4.0, 1.0),
+        Param("kn", 0.5, 2.5, 1.07), Param("kn_low", 0.5, 3.0, 1.41), Param("ki_low", 0.5, 3.0, 1.47),
+        Param("kq_low", 0.6, 2.0, 0.826), Param("kphi", 0.5, 2.0, 0.964), Param("kp", 0.5, 2.0, 1.03),
+        Param("nz_rate_gps", 0.5, 4.0, 0.867),
     ),
 }
 PID_GAIN_NAMES = ("kn", "ki", "kq", "kphi", "kp")
@@ -82,9 +82,10 @@ def make(controller: str, values: dict[str, float]):
     if controller == "pid":
         from flightctl.control.pid import PidAutopilot
 
-        gains = {k: v for k, v in values.items() if k in PID_GAIN_NAMES}
-        low = {k[:-4]: v for k, v in values.items() if k.endswith("_low") and k[:-4] in PID_GAIN_NAMES}
-        other = {k: v for k, v in values.items() if k not in PID_GAIN_NAMES and not k.endswith("_low")}
+        full = {p.name: p.default for p in SPACES["pid"]} | dict(values)  # unnamed: the shipped values
+        gains = {k: v for k, v in full.items() if k in PID_GAIN_NAMES}
+        low = {k[:-4]: v for k, v in full.items() if k.endswith("_low") and k[:-4] in PID_GAIN_NAMES}
+        other = {k: v for k, v in full.items() if k not in PID_GAIN_NAMES and not k.endswith("_low")}
         return PidAutopilot(gain_scales=gains, low_speed_gain_scales=low, **other)
     raise ValueError(f"tuning: controller {controller!r} has no parameter space; allowed: {', '.join(SPACES)}")
 
@@ -172,9 +173,14 @@ def tune(controller: str, scenarios: Sequence[str], seeds: Sequence[int], evalua
         raise ValueError(f"tuning: evaluations = {evaluations} must be >= 1")
     history: list[Evaluation] = []
 
+    start_values = {p.name: float((start or {}).get(p.name, p.default)) for p in space}
+    x0 = [p.to_unit(start_values[p.name]) for p in space]
+
     def values_of(u) -> dict[str, float] | None:
         if any(not 0.0 <= x <= 1.0 for x in u):
             return None
+        if list(u) == x0:
+            return dict(start_values)  # exactly the start (the unit round trip is not exact)
         return {p.name: p.from_unit(float(x)) for p, x in zip(space, u)}
 
     def cost(u) -> float:
@@ -189,7 +195,6 @@ def tune(controller: str, scenarios: Sequence[str], seeds: Sequence[int], evalua
             progress(len(history), ev)
         return ev.cost
 
-    x0 = [p.to_unit((start or {}).get(p.name, p.default)) for p in space]
     step = 0.25
     simplex = [x0] + [[(x + step if x + step <= 1.0 else x - step) if i == j else x for j, x in enumerate(x0)]
                       for i in range(len(x0))]

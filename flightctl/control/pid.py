@@ -50,6 +50,11 @@ PHI_SETTLED_DEG = 1.0  # the bank integrator runs once the bank reference is thi
 
 ROLL_AMPLITUDE_REF_DEG = 5.0
 LOW_SPEED_MACH = (0.32, 0.42)  # low_speed_gain_scales: in full below the first, none above the second
+# the factors and the Nz prefilter rate chosen by the tuning protocol (docs/tuning.md: training seeds
+# 11-13, held-out 101-110) on the designed schedule; the shipped defaults
+TUNED_GAIN_SCALES = {"kn": 1.07, "kphi": 0.964, "kp": 1.03}
+TUNED_LOW_SPEED_GAIN_SCALES = {"kn": 1.41, "ki": 1.47, "kq": 0.826}
+TUNED_NZ_RATE_GPS = 0.867
 
 
 def roll_effectiveness_factor(speedbrake_deg: float) -> float:
@@ -194,7 +199,7 @@ class PidAutopilot:
         self,
         schedule: PidSchedule | None = None,
         rate_hz: float = 50.0,
-        nz_rate_gps: float = 1.0,
+        nz_rate_gps: float = TUNED_NZ_RATE_GPS,
         phi_rate_dps: float = 10.0,
         phi_tau_s: float = 0.6,
         t_aw_s: float = 0.3,
@@ -206,7 +211,8 @@ class PidAutopilot:
         ``low_speed_gain_scales``: further factors at the schedule's low-speed end, in full at and
         below Mach LOW_SPEED_MACH[0] (the 200-KEAS design point) and fading linearly to none at
         LOW_SPEED_MACH[1] (about 280 KEAS near the ground). Both are the tuning protocol's free
-        parameters (tools/tune.py, docs/tuning.md); 1 where not given."""
+        parameters (tools/tune.py, docs/tuning.md); None: the tuned factors (TUNED_*), 1 for a gain a
+        dictionary leaves out."""
         for nm, v, lo, hi in (("rate_hz", rate_hz, 1.0, 1000.0), ("nz_rate_gps", nz_rate_gps, 0.01, 100.0),
                               ("phi_rate_dps", phi_rate_dps, 0.1, 1000.0), ("phi_tau_s", phi_tau_s, 0.02, 10.0),
                               ("t_aw_s", t_aw_s, 0.01, 100.0),
@@ -223,8 +229,9 @@ class PidAutopilot:
                     raise ValueError(f"PidAutopilot: {name}[{k!r}] = {v} is out of range [0.05, 20]")
             return tuple(float(scales.get(k, 1.0)) for k in GAIN_KEYS)
 
-        self.gain_scales = check("gain_scales", gain_scales)
-        self.low_speed_gain_scales = check("low_speed_gain_scales", low_speed_gain_scales)
+        self.gain_scales = check("gain_scales", TUNED_GAIN_SCALES if gain_scales is None else gain_scales)
+        self.low_speed_gain_scales = check("low_speed_gain_scales", TUNED_LOW_SPEED_GAIN_SCALES
+                                           if low_speed_gain_scales is None else low_speed_gain_scales)
         self._scaled_gains = any(v != 1.0 for v in self.gain_scales + self.low_speed_gain_scales)
         self.rate_hz = float(rate_hz)
         self.nz_rate_gps = float(nz_rate_gps)
