@@ -66,7 +66,7 @@ def test_cosine_gust_matches_its_closed_form_at_the_vehicle():
 def test_log_law_shear_at_the_vehicle():
     """Terminal-phase log law u(h) = W20 ln(h/z0)/ln(20/z0), z0 = 0.15 ft, driven each step."""
     sets = ["initial.x_rwy_ft=-9000.0", "initial.y_rwy_ft=0.0", "initial.h_rwy_ft=1000.0", "initial.psi_rwy_deg=0.0",
-            "initial.keas_kt=250.0", "initial.gamma_deg=-8.0", "sim.t_max_s=4.0"]
+            "initial.keas_kt=250.0", "initial.gamma_deg=-8.0", "sim.t_max_s=4.0", 'wind.turbulence="none"']
     r = fly(_sc("windshear", *sets), SmcAutopilot(), config=FlightConfig(record_every=1))
     speed = np.hypot(r["wind_north_fps"], r["wind_east_fps"])
     w20 = 20.0 * 6076.11548556 / 3600.0

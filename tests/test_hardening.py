@@ -499,7 +499,8 @@ def test_compare_reuses_complete_matching_runs(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr(loop, "fly", counting)
     out = tmp_path / "cmp"
-    args = ["compare", "nominal", "dryden-light", "--controllers", "pid", "--out", str(out), "--no-progress", *SHORT]
+    args = ["compare", "nominal", "dryden-light", "--controllers", "pid", "--out", str(out), "--no-progress",
+            "--jobs", "1", "--seeds", "none", "--no-maneuvers", *SHORT]
     assert main(args) == 0
     assert len(flown) == 2
     capsys.readouterr()

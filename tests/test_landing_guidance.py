@@ -130,3 +130,19 @@ def test_scripted_guidance_depends_on_time_only():
         assert (ca.nz_cmd_g, ca.phi_cmd_deg, ca.r_cmd_dps) == (cb.nz_cmd_g, cb.phi_cmd_deg, cb.r_cmd_dps)
     with pytest.raises(ValueError, match="channel"):
         ScriptedGuidance([(1.0, "q_dps", 1.0)])
+
+
+def test_gear_comes_down_low_even_before_the_approach():
+    # a vehicle still in TAEM (never inside the A/L windows) below the gear height: gear down, and it stays
+    from flightctl.guidance import Guidance
+
+    g = Guidance()
+    s = VehicleState(t_s=0.0, x_rwy_ft=-60000.0, y_rwy_ft=-20000.0, h_rwy_ft=8000.0, vx_rwy_fps=400.0,
+                     hdot_fps=-40.0, keas_kt=250.0, mach=0.4, qbar_psf=210.0, vtas_fps=420.0, gamma_deg=-5.0)
+    g.reset(s)
+    assert g.step(s).gear_down is False
+    low = VehicleState(t_s=1.0, x_rwy_ft=-60000.0, y_rwy_ft=-20000.0, h_rwy_ft=pr.H_GEAR_FT - 50.0, vx_rwy_fps=400.0,
+                       hdot_fps=-40.0, keas_kt=250.0, mach=0.4, qbar_psf=210.0, vtas_fps=420.0, gamma_deg=-5.0)
+    c = g.step(low)
+    assert g.phase < 4 and c.gear_down is True
+    assert g.step(VehicleState(**{**{f: getattr(low, f) for f in low.__slots__}, "t_s": 2.0, "h_rwy_ft": 900.0})).gear_down

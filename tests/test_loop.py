@@ -155,11 +155,17 @@ def test_touchdown_and_end_identical_at_both_recording_rates(landing_between_row
 
 
 def test_crash_with_the_gear_up_ends_at_the_same_step():
-    """Guidance never reaches approach and landing from here (it stays on the HAC), so the gear
-    stays up: the crash at the runway is found at the same physics step at both rates."""
+    """A scripted straight 20 deg glide into the runway that never asks for the gear (the real guidance
+    lowers it below 300 ft in every phase): the crash is found at the same physics step at both rates."""
+    from flightctl.guidance.scripted import ScriptedGuidance
+
     sc = _final_approach(-15000.0)
-    ref = fly(sc, PidAutopilot(), config=FlightConfig(record_every=1))
-    r = fly(sc, PidAutopilot())
+
+    def glide():
+        return ScriptedGuidance(nz_base_g=math.cos(math.radians(20.0)), speedbrake_deg=20.0, gear_down=False)
+
+    ref = fly(sc, PidAutopilot(), guidance=glide(), config=FlightConfig(record_every=1))
+    r = fly(sc, PidAutopilot(), guidance=glide())
     assert ref.status == r.status == "crashed" and "gear not down" in r.summary["reason"]
     assert r.events == ref.events
     assert r.summary["metadata"]["physics_steps"] == ref.summary["metadata"]["physics_steps"]

@@ -245,7 +245,8 @@ def test_compare_matrix_saves_runs_and_reports(tmp_path, monkeypatch):
     monkeypatch.setattr(loop, "fly", fake_fly)
     monkeypatch.setattr(R, "draw_case", lambda case: [])  # figures are tested above; keep this fast
     monkeypatch.setattr(control, "make_autopilot", lambda n: Stub(n) if n in ("smc", "pid") else (_ for _ in ()).throw(ValueError(n)))
-    mres, paths = compare.compare(None, None, tmp_path / "cmp", overrides=["sim.t_max_s=300"], show_progress=False)
+    mres, paths = compare.compare(None, None, tmp_path / "cmp", overrides=["sim.t_max_s=300"], show_progress=False,
+                                  seeds=(), maneuvers=False)
     assert sorted(flown) == sorted((s, c, 300.0) for s in ("nominal", "seed-gust") for c in ("smc", "pid"))
     for s in ("nominal", "seed-gust"):
         for c in ("smc", "pid"):

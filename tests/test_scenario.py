@@ -102,8 +102,9 @@ def test_nominal_taem_interface_and_inheritance():
     assert ti["range_nmi"] == pytest.approx(math.hypot(ini.x_rwy_ft, ini.y_rwy_ft) / 6076.1, abs=1e-3)
     assert nom.wind.turbulence == "light" and nom.wind.steady_kt == 5.0
     for name in SHIPPED:
-        # the TAEM state is defined once (nominal.toml) and inherited
-        assert load_scenario(name).initial == nom.initial, name
+        # the TAEM state is defined once (nominal.toml) and inherited (approach starts on the glideslope)
+        if name != "approach":
+            assert load_scenario(name).initial == nom.initial, name
         if name != "nominal":
             assert 'base = "nominal"' in (SCENARIO_DIR / f"{name}.toml").read_text()
 

@@ -59,7 +59,7 @@ SPACES: dict[str, tuple[Param, ...]] = {
     "smc": (
         Param("k_nz", 0.7, 2.2, 1.3), Param("k_q", 1.8, 4.5, 2.5), Param("tau_q", 0.1, 0.45, 0.25),
         Param("k_phi", 0.7, 2.2, 1.4), Param("k_p", 2.0, 5.0, 3.0), Param("nz_ref_wn", 2.5, 8.0, 5.0),
-        Param("phi_ref_wn", 1.5, 6.0, 3.5),
+        Param("phi_ref_wn", 1.5, 6.0, 3.0),
     ),
     # PID: factors on the designed gain schedule (flightctl/control/data/pid_gains.json) and the
     # command prefilter (flightctl.control.pid.PidAutopilot); *_low: further factors at the

@@ -133,7 +133,7 @@ class SmcConfig:
     # wn 0: the raw command): the sliding variables track the model, whose rate is fed forward
     nz_ref_wn: float = 5.0
     nz_ref_zeta: float = 0.9
-    phi_ref_wn: float = 3.5
+    phi_ref_wn: float = 3.0
     phi_ref_zeta: float = 0.9
     # the pitch channels' gains (K_Nz, K_M), their estimate filters' bandwidths (1/tau_Nz, 1/tau_M)
     # and the Nz command model's frequency scale with sqrt(qbar / qbar_ref) (the short-period

@@ -113,6 +113,8 @@ class Guidance:
         if self.phase < _AL_FIRST_PHASE:
             nz, phi, sb, ph = self.taem.step(state)
             self.al.wind_allowance(state.h_rwy_ft)
+            if state.h_rwy_ft < profiles.H_GEAR_FT:
+                self.al.gear_down = True  # low in TAEM (a vehicle that never reached the approach): gear down all the same
             if ph == PH_PREFINAL and self._al_ready(state):
                 self.phase = _AL_FIRST_PHASE
                 gear, dx, dv = self.al.gear_down, self.al.dx_aim_ft, self.al.dv_kt
