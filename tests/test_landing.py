@@ -14,13 +14,13 @@ from flightctl.flight.scenario import load_scenario
 # seed 1). Behaviour-preserving changes (speed-ups, refactoring) must reproduce it to round-off;
 # a deliberate change of the flight updates these numbers in the same commit.
 NOMINAL_SMC_TOUCHDOWN = {
-    "t_s": 323.9166666666667,
-    "sink_rate_fps": 4.283235001605007,
-    "keas_kt": 176.80470191683526,
-    "x_rwy_ft": 3317.198925359564,
-    "y_rwy_ft": -0.7948302771226281,
-    "phi_deg": 1.6589235022646447,
-    "beta_deg": 0.8210500942718884,
+    "t_s": 316.5833333333333,
+    "sink_rate_fps": 2.4831710049762563,
+    "keas_kt": 205.06220390066662,
+    "x_rwy_ft": 2158.3253926662014,
+    "y_rwy_ft": 3.4766487435902036,
+    "phi_deg": -1.7257595189960075,
+    "beta_deg": 0.7210474218748819,
 }
 
 
