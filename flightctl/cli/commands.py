@@ -245,6 +245,56 @@ def cmd_sweep(args) -> int:
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------------- campaign
+def _print_campaign_summary(summary: dict) -> None:
+    for g in summary["groups"]:
+        st = ", ".join(f"{k} {n}" for k, n in g["statuses"].items())
+        print(f"{g['scenario']} / {g['controller']}: {g['all_limits_pass']}/{g['flights']} inside every limit, "
+              f"{100 * g['pass_rate']:.1f} % (95 % Wilson {100 * g['wilson95_low']:.1f}-{100 * g['wilson95_high']:.1f} %); {st}")
+
+
+def cmd_campaign(args) -> int:
+    import dataclasses
+
+    from flightctl.analysis.campaign import MAX_FLIGHTS, CampaignError, load_campaign, run_campaign
+    from flightctl.analysis.campaign_report import write_campaign_report
+
+    try:
+        campaign = load_campaign(args.file)
+        if args.flights is not None:
+            if not 1 <= args.flights <= MAX_FLIGHTS:
+                raise CampaignError(f"--flights = {args.flights} is out of range: an integer in [1, {MAX_FLIGHTS}]")
+            campaign = dataclasses.replace(campaign, flights=args.flights)
+        run = run_campaign(campaign, args.out, workers=args.workers, scheduler=args.scheduler, resume_only=args.resume,
+                           retries=args.retries, show_progress=not args.no_progress)
+    except CampaignError as exc:
+        return error(str(exc))
+    rate = f", {run.flown / run.wall_s:.3f} flights/s on {run.workers} workers" if run.flown and run.wall_s else ""
+    print(f"{campaign.name}: {run.flown} flights flown in {run.wall_s:.1f} s{rate} ({run.errors} errors); "
+          f"{run.already} were already in {args.out}")
+    if run.interrupted:
+        print(f"flightctl: interrupted; the same command flies the {run.total - run.already - run.flown} missing flights",
+              file=sys.stderr)
+        return 130
+    summary, paths = write_campaign_report(args.out)
+    _print_campaign_summary(summary)
+    print(f"report: {paths['html']} (summary {paths['json']}; rows in {Path(args.out) / 'outcomes'})")
+    return EXIT_OK
+
+
+def cmd_campaign_report(args) -> int:
+    from flightctl.analysis.campaign import CampaignError
+    from flightctl.analysis.campaign_report import write_campaign_report
+
+    try:
+        summary, paths = write_campaign_report(args.dir)
+    except CampaignError as exc:
+        return error(str(exc))
+    _print_campaign_summary(summary)
+    print(f"report: {paths['html']} (summary {paths['json']})")
+    return EXIT_OK
+
+
 # ----------------------------------------------------------------------------- replay, bench
 def cmd_replay(args) -> int:
     from flightctl.viz.rerun import replay

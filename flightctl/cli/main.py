@@ -94,6 +94,26 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-progress", action="store_true")
     _add_strict(s)
 
+    cp = command("campaign", "fly a dispersion campaign (campaigns/*.toml) on Dask into a Parquet dataset, "
+                 "then write its statistics and report", c.cmd_campaign)
+    cp.add_argument("file", metavar="FILE", help="a campaign file, or a shipped campaign's name (dispersed-landing)")
+    cp.add_argument("--out", required=True, help="campaign directory (outcomes/, summary.json, report.html); "
+                    "the same command again flies only the missing flights")
+    where = cp.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None,
+                       help="single-threaded worker processes of a local Dask cluster (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="a running Dask scheduler (tcp://host:8786) instead of a local cluster")
+    cp.add_argument("--resume", action="store_true", help="refuse unless DIR already holds this campaign")
+    cp.add_argument("--flights", type=int, default=None,
+                    help="flights per scenario and controller instead of the file's (more continues the campaign)")
+    cp.add_argument("--retries", type=int, default=1, help="retries of a flight whose task fails (default 1)")
+    cp.add_argument("--no-progress", action="store_true")
+
+    cr = command("campaign-report", "rebuild a campaign's summary.json and report.html from its dataset",
+                 c.cmd_campaign_report)
+    cr.add_argument("dir", metavar="DIR", help="a campaign directory (flightctl campaign --out)")
+
     fm = command("formation", "fly the seed's satellite formation case (sec. 8.5) and write its results",
                  c.cmd_formation)
     fm.add_argument("--controller", choices=FORMATION_CONTROLLERS, default="smdo",

@@ -1,7 +1,8 @@
-"""The data the package carries: the JSBSim aircraft folder and the shipped scenarios.
+"""The data the package carries: the JSBSim aircraft folder, the shipped scenarios and campaigns.
 
-In the repository they stay at the top level (``aircraft/``, ``scenarios/``); the build maps them
-into the package as ``flightctl.aircraft`` and ``flightctl.scenarios`` (``pyproject.toml``,
+In the repository they stay at the top level (``aircraft/``, ``scenarios/``, ``campaigns/``); the
+build maps them into the package as ``flightctl.aircraft``, ``flightctl.scenarios`` and
+``flightctl.campaigns`` (``pyproject.toml``,
 ``[tool.setuptools.package-dir]``), so a wheel carries them and an editable install sees the
 checkout's folders. Both are found through :mod:`importlib.resources`.
 """
@@ -31,3 +32,8 @@ def aircraft_dir() -> Path:
 def scenario_dir() -> Path:
     """The folder of the shipped ``*.toml`` scenarios."""
     return _package_dir("flightctl.scenarios")
+
+
+def campaign_dir() -> Path:
+    """The folder of the shipped ``*.toml`` dispersion campaigns."""
+    return _package_dir("flightctl.campaigns")

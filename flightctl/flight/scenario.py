@@ -677,6 +677,20 @@ def _assign(ctx: _Ctx, data: dict, parts: list[str], value: Any) -> None:
     table[parts[-1]] = value
 
 
+def field_spec(key: str) -> _F | None:
+    """The schema field of a dotted scenario key (``seed``, ``initial.h_rwy_ft``,
+    ``wind.shear.w20_kt``, ...): its ``kind`` ("float", "int", "str", "enum"), range and choices;
+    None for a key the schema does not describe by name (``events.N.KEY``, unknown keys)."""
+    parts = key.split(".")
+    if len(parts) == 1:
+        return TOP_SCHEMA.get(key) if key != "base" else None
+    if parts[:2] == ["wind", "shear"]:
+        return SHEAR_SCHEMA.get(parts[2]) if len(parts) == 3 else None
+    if len(parts) == 2 and parts[0] in TABLE_SCHEMAS:
+        return TABLE_SCHEMAS[parts[0]].get(parts[1])
+    return None
+
+
 # ============================================================================ documentation
 
 

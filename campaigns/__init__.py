@@ -1,0 +1,1 @@
+"""The shipped dispersion campaigns, packaged with flightctl as ``flightctl.campaigns`` (data only)."""
