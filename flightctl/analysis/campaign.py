@@ -600,12 +600,15 @@ def _check_worker_versions(client) -> None:
 def run_campaign(campaign: Campaign, out_dir: str | os.PathLike, workers: int | None = None,
                  scheduler: str | None = None, resume_only: bool = False, retries: int = 1,
                  show_progress: bool = True, window: int | None = None,
-                 on_batch: Callable[[int], None] | None = None) -> CampaignRun:
+                 on_batch: Callable[[int], None] | None = None,
+                 flight: Callable[[FlightTask], dict] = fly_task) -> CampaignRun:
     """Fly the flights of ``campaign`` that DIR does not hold yet; rows to ``DIR/outcomes/``.
 
     ``workers``: LocalCluster size (default: the machine's cores); ``scheduler``: the address of a
     running Dask scheduler instead. ``window``: flights submitted ahead of the results (default
     4 per worker thread). ``on_batch(rows_written_so_far)`` is called after every batch written.
+    ``flight``: the function a worker calls with each :class:`FlightTask` (top level, importable
+    on the workers; :func:`fly_task` flies it).
     """
     from tqdm import tqdm
 
@@ -646,7 +649,7 @@ def run_campaign(campaign: Campaign, out_dir: str | os.PathLike, workers: int | 
                 except ValueError as exc:  # the draws make an invalid scenario: a row, not a stop
                     rows.append(error_row(None, key, campaign, f"invalid dispersed scenario: {str(exc).split(' --set: ', 1)[-1]}"))
                     continue
-                fut = client.submit(fly_task, task, key=f"flight-{campaign.name}-{key[0]}-{key[1]}-{key[2]}-{run_id}",
+                fut = client.submit(flight, task, key=f"flight-{campaign.name}-{key[0]}-{key[1]}-{key[2]}-{run_id}",
                                     retries=retries, pure=False)
                 tasks[fut.key] = (key, task)
                 futs.append(fut)

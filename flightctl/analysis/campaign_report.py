@@ -141,15 +141,13 @@ def summarise_outcomes(table, meta: dict | None = None) -> dict[str, Any]:
     rows = table.to_pydict()
     inputs = [c[len("disp_"):] for c in table.column_names if c.startswith("disp_")]
     keys = list(zip(rows["scenario"], rows["controller"]))
-    order: list[tuple[str, str]] = []
-    for k in keys:
-        if k not in order:
-            order.append(k)
+    meta = meta or {}
+    planned_pairs = [(s, c) for s in meta.get("scenarios", []) for c in meta.get("controllers", [])]
+    order = [k for k in planned_pairs if k in set(keys)] + sorted(set(keys) - set(planned_pairs))
     groups = []
     for sc, ctl in order:
         idx = np.array([i for i, k in enumerate(keys) if k == (sc, ctl)])
         groups.append({"scenario": sc, "controller": ctl, **_group_summary(rows, idx, inputs)})
-    meta = meta or {}
     planned = meta.get("flights")
     return {"campaign": rows["campaign"][0] if rows["campaign"] else meta.get("name"),
             "flights": len(keys),
