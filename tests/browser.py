@@ -55,6 +55,10 @@ class Console:
     messages: list[str] = field(default_factory=list)
     page_errors: list[str] = field(default_factory=list)
 
+    def errors(self) -> list[str]:
+        """Page errors and every console error (for pages that should say nothing wrong at all)."""
+        return [f"pageerror: {e}" for e in self.page_errors] + [m for m in self.messages if m.startswith("error:")]
+
     def crashes(self) -> list[str]:
         """Page errors, and console errors or warnings that match ``CRASH_PATTERNS``."""
         bad = [f"pageerror: {e}" for e in self.page_errors]

@@ -93,6 +93,7 @@ def test_every_package_directory_is_in_the_wheel():
     found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "flightctl").rglob("*.py")}
     found |= {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "flightctl").rglob("*.json")}
     assert found <= listed, sorted(found - listed)
-    mapped = {"flightctl.aircraft": "aircraft", "flightctl.scenarios": "scenarios"}
+    mapped = {"flightctl.aircraft": "aircraft", "flightctl.scenarios": "scenarios", "flightctl.campaigns": "campaigns"}
     assert {k: v for k, v in setup["package-dir"].items() if k != "flightctl"} == mapped
     assert (ROOT / "aircraft" / "hl20" / "hl20.xml").is_file() and list((ROOT / "scenarios").glob("*.toml"))
+    assert list((ROOT / "campaigns").glob("*.toml"))
