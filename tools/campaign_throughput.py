@@ -1,0 +1,95 @@
+"""Campaign throughput: flights per second with N Dask workers against one process.
+
+    python tools/campaign_throughput.py [--workers 2] [--flights 8] [--campaign FILE]
+
+One process flies flights 0..K-1 of the campaign one after the other (``fly_task``, no Dask); then
+``run_campaign`` flies flights 0..N*K-1 on a LocalCluster of N single-threaded workers into a
+scratch directory. Printed: flights per second and physics steps per second of each (steps
+normalise for flights of different lengths), the ratio N workers / (N x one process) on both
+(the issue's target: >= 0.9), the cluster's start-up time (not in the rate), the load average
+before and after. The default campaign is the shipped one's dispersions on a short approach
+(10,000 ft, 35,000 ft out), so a measurement takes a minute; ``--campaign dispersed-landing``
+measures full TAEM flights.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+SHORT = """base = "nominal"
+name = "approach"
+description = "10,000 ft on the outer glideslope, 35,000 ft from the threshold"
+verifies = "throughput measurement"
+[initial]
+x_rwy_ft = -35000.0
+y_rwy_ft = 0.0
+h_rwy_ft = 10000.0
+psi_rwy_deg = 0.0
+keas_kt = 300.0
+gamma_deg = -18.0
+"""
+
+
+def short_campaign(tmp: Path):
+    from flightctl.analysis.campaign import build_campaign
+
+    (tmp / "approach.toml").write_text(SHORT)
+    disp = {"wind.steady_kt": {"dist": "uniform", "low": 0.0, "high": 15.0},
+            "wind.steady_from_rwy_deg": {"dist": "uniform", "low": 0.0, "high": 360.0},
+            "wind.turbulence": {"dist": "choice", "values": ["none", "light", "light", "moderate"]},
+            "seed": {"dist": "uniform", "low": 0, "high": 2147483647}}
+    return build_campaign({"name": "throughput", "scenarios": ["approach.toml"], "controllers": ["smc"],
+                           "flights": 1, "seed": 1, "dispersions": disp}, "throughput", tmp)
+
+
+def main(argv=None) -> int:
+    from flightctl.analysis.campaign import fly_task, load_campaign, read_outcomes, run_campaign
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--flights", type=int, default=8, help="flights of the one-process run (N times as many on Dask)")
+    ap.add_argument("--campaign", default=None, help="a campaign file or shipped name (default: a short approach)")
+    args = ap.parse_args(argv)
+    n, k = args.workers, args.flights
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        c = load_campaign(args.campaign) if args.campaign else short_campaign(tmp)
+        c = dataclasses.replace(c, scenarios=c.scenarios[:1], controllers=c.controllers[:1])
+        sc, ctl = c.scenarios[0].name, c.controllers[0]
+        load0 = os.getloadavg()
+        t0 = time.perf_counter()
+        steps1 = sum(fly_task(c.task(sc, ctl, i))["physics_steps"] for i in range(k))
+        one_s = time.perf_counter() - t0
+        marks = []
+        t1 = time.perf_counter()
+        run = run_campaign(dataclasses.replace(c, flights=n * k), tmp / "out", workers=n, show_progress=False,
+                           on_batch=lambda done: marks.append((time.perf_counter(), done)))
+        total_s = time.perf_counter() - t1
+        stepsn = sum(read_outcomes(tmp / "out").column("physics_steps").to_pylist())
+        load1 = os.getloadavg()
+    # the Dask rate from the first row to the last (the cluster's start-up and the first flights'
+    # warm-up are outside it): rows after the first batch over the time since it
+    (ta, da), (tb, db) = marks[0], marks[-1]
+    rate_n = (db - da) / (tb - ta) if tb > ta else float("nan")
+    rate_1 = k / one_s
+    steps_rate_1 = steps1 / one_s
+    steps_rate_n = stepsn / run.wall_s
+    print(f"campaign {c.name}: {sc} / {ctl}; machine: {os.cpu_count()} cores, load average before "
+          f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
+    print(f"one process : {k} flights in {one_s:.1f} s = {rate_1:.3f} flights/s, {steps_rate_1:.0f} physics steps/s")
+    print(f"{n} workers   : {n * k} flights in {run.wall_s:.1f} s with the cluster's start "
+          f"({total_s:.1f} s with the directory's set-up): whole run {n * k / run.wall_s:.3f} flights/s, "
+          f"{steps_rate_n:.0f} physics steps/s; first to last row {rate_n:.3f} flights/s")
+    print(f"ratio N workers / (N x one process): flights/s {rate_n / (n * rate_1):.2f} (first-to-last row), "
+          f"{n * k / run.wall_s / (n * rate_1):.2f} (whole run); physics steps/s {steps_rate_n / (n * steps_rate_1):.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
