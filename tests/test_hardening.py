@@ -570,17 +570,13 @@ def test_sweep_rows_in_parallel_equal_the_rows_in_one_process():
                                                                  ("dryden-light", 2)]
 
 
-def test_sweep_rows_are_sorted_whatever_order_the_flights_finish(tmp_path, monkeypatch):
-    """Rows and sweep.csv in (scenario as given, controller as given, seed ascending) order."""
+def test_sweep_rows_are_sorted_whatever_order_the_flights_finish(tmp_path):
+    """Rows and sweep.csv in (scenario as given, controller as given, seed ascending) order, with
+    two workers finishing 1 s flights in whatever order they do."""
     from flightctl.analysis import sweep
 
-    def fake(scenario_name, overrides, controller, seed):
-        return {"scenario": scenario_name, "controller": controller, "seed": seed, "status": "timeout", "reason": "",
-                "all_limits_pass": False, "failed_limits": [], **{k: None for k in sweep.TD_KEYS},
-                "rms_nz": None, "rms_phi": None, "rms_r": None}
-
-    monkeypatch.setattr(sweep, "sweep_flight", fake)
-    out = sweep.run_sweep(["nominal", "dryden-light"], ["smc", "pid"], [3, 1, 2], tmp_path, jobs=1, show_progress=False)
+    out = sweep.run_sweep(["nominal", "dryden-light"], ["smc", "pid"], [3, 1, 2], tmp_path, ["sim.t_max_s=1"], jobs=2,
+                          show_progress=False)
     want = [(s, c, n) for s in ("nominal", "dryden-light") for c in ("smc", "pid") for n in (1, 2, 3)]
     assert [(r["scenario"], r["controller"], r["seed"]) for r in out["rows"]] == want
     lines = (tmp_path / "sweep.csv").read_text().splitlines()[1:]

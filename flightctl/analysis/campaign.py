@@ -269,9 +269,11 @@ def _probe_values(d: Dispersion) -> list:
 
 
 def build_campaign(data: dict, label: str, base_dir: Path | None = None, default_name: str = "campaign",
-                   text: str = "") -> Campaign:
+                   text: str = "", preflight: bool = True) -> Campaign:
     """A validated :class:`Campaign` from the parsed TOML of a campaign file (``label`` names it in
-    messages; scenario paths are relative to ``base_dir``)."""
+    messages; scenario paths are relative to ``base_dir``). ``preflight``: also set up each
+    scenario's initial condition in JSBSim and refuse an impossible one
+    (:func:`flightctl.flight.initial.preflight`)."""
     from flightctl.analysis.compare import parse_controllers
     from flightctl.control import make_autopilot
     from flightctl.core.runway import RUNWAYS
@@ -317,6 +319,14 @@ def build_campaign(data: dict, label: str, base_dir: Path | None = None, default
             raise CampaignError(f"{label}: scenarios: {exc}") from None
     if len({s.name for s in scs}) != len(scs):
         raise CampaignError(f"{label}: scenarios: a scenario is listed twice ({', '.join(s.name for s in scs)})")
+    if preflight:
+        from flightctl.flight.initial import preflight as check_start
+
+        for sc in scs:  # an impossible start is bad input, found before anything flies
+            try:
+                check_start(sc)
+            except ValueError as exc:
+                raise CampaignError(f"{label}: scenarios: {exc}") from None
     disp_raw = data.get("dispersions", {})
     if not isinstance(disp_raw, dict):
         raise CampaignError(f"{label}: dispersions must be a table of KEY = {{ dist = ... }}")
@@ -518,10 +528,12 @@ def prepare_dir(campaign: Campaign, out_dir: str | os.PathLike, resume_only: boo
     ``campaign.toml``; return the keys of the flights already there."""
     from flightctl.flight.results import _atomic_write
 
+    from flightctl.flight.results import clean_stale_temporaries, prepare_output_dir
+
     d = Path(out_dir)
     meta = d / CAMPAIGN_JSON
     if d.exists() and not d.is_dir():
-        raise CampaignError(f"--out {d}: exists and is not a directory")
+        prepare_output_dir(d)  # raises: one line naming --out
     fp = campaign.fingerprint()
     if meta.is_file():
         try:
@@ -536,7 +548,8 @@ def prepare_dir(campaign: Campaign, out_dir: str | os.PathLike, resume_only: boo
         raise CampaignError(f"--out {d}: --resume, but the directory holds no campaign ({CAMPAIGN_JSON} is missing)")
     elif d.is_dir() and any(d.iterdir()):
         raise CampaignError(f"--out {d}: is not empty and holds no campaign ({CAMPAIGN_JSON} is missing)")
-    (d / OUTCOMES_DIR).mkdir(parents=True, exist_ok=True)
+    prepare_output_dir(d / OUTCOMES_DIR)
+    clean_stale_temporaries(d / OUTCOMES_DIR)  # batches of a writer killed while writing them
     info = {"name": campaign.name, "source": campaign.source, "fingerprint": fp, "flights": campaign.flights,
             "scenarios": [s.name for s in campaign.scenarios], "controllers": list(campaign.controllers),
             "seed": campaign.seed, "dispersions": {x.key: x.to_dict() for x in campaign.dispersions}}

@@ -3,8 +3,11 @@
 ``flightctl sweep [SCENARIO ...] --seeds 1-20 [--controllers smc,pid] [--jobs N] [--out DIR] [--set K=V]``
 
 One flight in turbulence is one sample: a touchdown 0.2 ft/s either side of a limit says little
-about a controller. A sweep flies every (scenario, controller, seed) - the seed is the scenario's
-``seed`` key, which drives JSBSim's turbulence - in worker processes, keeps one compact outcome per
+about a controller. A sweep is the seeds-only special case of a dispersion campaign
+(:mod:`flightctl.analysis.campaign`): it flies every (scenario, controller, seed) - the seed is the
+scenario's ``seed`` key, which drives JSBSim's turbulence - on a local Dask cluster of ``--jobs``
+worker processes that exit with it, keeps the campaign's rows in ``DIR/outcomes/`` (a kill loses
+only the flights in the air; the same command flies the rest), and from them one compact outcome per
 flight (status, touchdown conditions, which limits pass, RMS tracking errors from
 :mod:`flightctl.analysis.metrics`; the time series are not kept) and summarises each (scenario, controller):
 how many flights landed inside every limit, how often each limit failed, and the spread
@@ -53,29 +56,47 @@ def parse_seeds(text: str) -> list[int]:
     return sorted(seeds)
 
 
-def sweep_flight(scenario_name: str, overrides: Sequence[str], controller: str, seed: int) -> dict:
-    """Fly one (scenario, controller, seed); a compact, JSON-friendly outcome. Top level, so that
-    worker processes can import it; it never raises for a flight that crashes or diverges."""
-    from flightctl.flight import loop
-    from flightctl.control import make_autopilot
+def sweep_campaign(scenarios: Sequence[str], controllers: Sequence[str], seeds: Sequence[int],
+                   overrides: Sequence[str] = ()):
+    """The sweep as a campaign (:mod:`flightctl.analysis.campaign`): the scenarios with the
+    overrides, the controllers, and one dispersion, ``seed``, that gives flight i the i-th seed.
+    Every scenario, controller and start is checked here, before anything flies."""
+    from flightctl.analysis.campaign import Campaign, Dispersion
     from flightctl.analysis.compare import load_matrix_scenarios
+    from flightctl.control import make_autopilot
+    from flightctl.flight.initial import preflight
 
-    (sc,) = load_matrix_scenarios([scenario_name], list(overrides) + [f"seed={seed}"])
-    from flightctl.analysis.metrics import attach_metrics
+    scs = load_matrix_scenarios(scenarios, overrides)
+    for c in controllers:
+        make_autopilot(c)
+    for sc in scs:  # the seed drives the turbulence only: one check of the start per scenario
+        preflight(sc)
+    seeds = tuple(int(s) for s in seeds)
+    return Campaign(name="sweep", scenarios=tuple(scs), controllers=tuple(controllers), flights=len(seeds), seed=0,
+                    dispersions=(Dispersion("seed", "sequence", values=seeds, integer=True),), source="flightctl sweep")
 
-    res = attach_metrics(loop.fly(sc, make_autopilot(controller)))
-    m = res.summary.get("metrics", {})
-    td = res.summary.get("touchdown") or {}
-    checks = (m.get("touchdown") or {}).get("checks", {})
-    row = {"scenario": sc.name, "controller": controller, "seed": seed, "status": res.status,
-           "reason": res.summary.get("reason", ""),
-           "all_limits_pass": bool(checks) and all(c.get("pass") for c in checks.values()),
-           "failed_limits": [k for k, c in checks.items() if not c.get("pass")]}
+
+def sweep_row(row: dict) -> dict:
+    """A campaign row as the sweep's compact, JSON-friendly row."""
+    from flightctl.analysis.metrics import TOUCHDOWN_LIMITS
+
+    out = {"scenario": row["scenario"], "controller": row["controller"], "seed": row["seed"], "status": row["status"],
+           "reason": row["reason"] or "", "all_limits_pass": bool(row["all_limits_pass"]),
+           "failed_limits": [lim.key for lim in TOUCHDOWN_LIMITS if row.get(f"pass_{lim.key}") is not True]}
     for k in TD_KEYS:
-        row[k] = td.get(k)
-    for ch in ("nz", "phi", "r"):
-        row[f"rms_{ch}"] = ((m.get("tracking") or {}).get(ch) or {}).get("rms")
-    return row
+        out[k] = row.get(f"td_{k}")
+    for ch, unit in (("nz", "g"), ("phi", "deg"), ("r", "dps")):
+        out[f"rms_{ch}"] = row.get(f"rms_{ch}_{unit}")
+    return out
+
+
+def sweep_flight(scenario_name: str, overrides: Sequence[str], controller: str, seed: int) -> dict:
+    """Fly one (scenario, controller, seed) here, as a sweep's worker flies it; its sweep row
+    (never raises for a flight that crashes or diverges)."""
+    from flightctl.analysis.campaign import fly_task
+
+    c = sweep_campaign([scenario_name], [controller], [seed], overrides)
+    return sweep_row(fly_task(c.task(c.scenarios[0].name, controller, 0)))
 
 
 def _spread(values: list) -> dict:
@@ -135,40 +156,33 @@ def _write_text(path: Path, text: str) -> None:
 def run_sweep(scenarios: Sequence[str], controllers: Sequence[str], seeds: Sequence[int],
               out_dir: str | os.PathLike | None = None, overrides: Sequence[str] = (), jobs: int = 1,
               show_progress: bool = True) -> dict:
-    """Fly the sweep; returns ``{"seeds", "rows", "summary"}`` and writes the files if ``out_dir``."""
-    from tqdm import tqdm
+    """Fly the sweep on ``jobs`` Dask workers (:func:`flightctl.analysis.campaign.run_campaign`);
+    returns ``{"seeds", "rows", "summary"}`` and writes the files if ``out_dir``. The outcome rows
+    are kept in ``out_dir/outcomes/`` (a scratch directory without ``out_dir``): the same sweep
+    again flies only what is missing, another sweep refuses ``out_dir``."""
+    import tempfile
 
-    from flightctl.analysis.compare import load_matrix_scenarios
-    from flightctl.analysis.workers import check_jobs, worker_pool
-    from flightctl.control import make_autopilot
-    from flightctl.flight.initial import preflight
-    from flightctl.flight.results import clean_stale_temporaries, prepare_output_dir
+    from flightctl.analysis.campaign import read_outcomes, run_campaign
+    from flightctl.analysis.workers import check_jobs
+    from flightctl.flight.results import prepare_output_dir
 
     check_jobs(jobs)
-    scs = load_matrix_scenarios(scenarios, overrides)  # validates every scenario before anything flies
-    for c in controllers:
-        make_autopilot(c)
-    for sc in scs:  # the seed drives the turbulence only: one check of the start per scenario
-        preflight(sc)
+    campaign = sweep_campaign(scenarios, controllers, seeds, overrides)
     if out_dir is not None:
         prepare_output_dir(out_dir)
-    jobs_list = [(sc_name, c, s) for sc_name in scenarios for c in controllers for s in seeds]
-    rows: list[dict] = []
-    with tqdm(total=len(jobs_list), desc="sweep", unit="flight", disable=not show_progress) as bar:
-        if jobs == 1:
-            for sc_name, c, s in jobs_list:
-                rows.append(sweep_flight(sc_name, overrides, c, s))
-                bar.update(1)
-        else:
-            with worker_pool(min(jobs, len(jobs_list))) as pool:
-                futs = [pool.submit(sweep_flight, sc_name, list(overrides), c, s) for sc_name, c, s in jobs_list]
-                for f in futs:  # in submission order: the rows do not depend on the number of workers
-                    rows.append(f.result())
-                    bar.update(1)
-    order = {sc.name: i for i, sc in enumerate(scs)}
+    with tempfile.TemporaryDirectory(prefix="flightctl-sweep-") as scratch:
+        d = Path(out_dir) if out_dir is not None else Path(scratch)
+        run = run_campaign(campaign, d, workers=min(jobs, len(seeds) * len(campaign.scenarios) * len(controllers)),
+                           show_progress=show_progress)
+        if run.interrupted:
+            raise KeyboardInterrupt
+        rows = [sweep_row(r) for r in read_outcomes(d).to_pylist()]
+    order = {sc.name: i for i, sc in enumerate(campaign.scenarios)}
     rows.sort(key=lambda r: (order[r["scenario"]], list(controllers).index(r["controller"]), r["seed"]))
     out = {"seeds": list(seeds), "rows": rows, "summary": summarise(rows)}
     if out_dir is not None:
+        from flightctl.flight.results import clean_stale_temporaries
+
         d = Path(out_dir)
         clean_stale_temporaries(d)
         buf = io.StringIO()

@@ -307,7 +307,7 @@ def cmd_campaign(args) -> int:
             campaign = dataclasses.replace(campaign, flights=args.flights)
         run = run_campaign(campaign, args.out, workers=args.workers, scheduler=args.scheduler, resume_only=args.resume,
                            retries=args.retries, show_progress=not args.no_progress)
-    except CampaignError as exc:
+    except ValueError as exc:  # CampaignError, OutputError
         return error(str(exc))
     rate = f", {run.flown / run.wall_s:.3f} flights/s on {run.workers} workers" if run.flown and run.wall_s else ""
     print(f"{campaign.name}: {run.flown} flights flown in {run.wall_s:.1f} s{rate} ({run.errors} errors); "
