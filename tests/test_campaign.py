@@ -333,3 +333,16 @@ def test_logistic_fit_recovers_known_coefficients():
     fail = rng.random(20000) < p
     b = logistic_fit(X, fail, ridge=0.0)
     assert b == pytest.approx([-1.0, 1.5, 0.0], abs=0.06)
+
+
+def test_one_command_at_a_time_flies_into_a_directory(tmp_path):
+    from flightctl.analysis.campaign import prepare_dir
+
+    c = build_campaign(spec(flights=2), "a.toml", preflight=False)
+    done, lock = prepare_dir(c, tmp_path / "out")  # as a running command holds it
+    try:
+        with pytest.raises(CampaignError, match="another flightctl command is flying into it"):
+            run_campaign(c, tmp_path / "out", workers=1, show_progress=False)
+    finally:
+        os.close(lock)
+    assert done == set() and json.loads((tmp_path / "out" / "campaign.json").read_text())["fingerprint"] == c.fingerprint()

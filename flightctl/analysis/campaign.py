@@ -505,27 +505,43 @@ def _write_batch(out_dir: Path, rows: list[dict], schema, name: str) -> Path:
     return path
 
 
-def _compact(out_dir: Path, files: list[Path], name: str) -> None:
-    """Many batch files -> one (the rows are written before the batches are removed: a kill in
-    between leaves duplicates, which :func:`read_outcomes` keeps once)."""
+def _compact(out_dir: Path, name: str) -> None:
+    """Every batch file of DIR (this run's and those of runs killed before) -> one file of the
+    rows, each once. The new file is written before the old ones are removed: a kill in between
+    leaves duplicates, which :func:`read_outcomes` keeps once."""
     import pyarrow.parquet as pq
 
     from flightctl.flight.results import _atomic_write
 
+    files = outcome_files(out_dir)
     if len(files) < 2:
         return
-    import pyarrow as pa
-
-    table = pa.concat_tables([pq.read_table(f) for f in files], promote_options="permissive")
+    table = read_outcomes(out_dir)
     _atomic_write(out_dir / OUTCOMES_DIR / name, lambda p: pq.write_table(table, p))
     for f in files:
         if f.name != name:
             f.unlink(missing_ok=True)
 
 
-def prepare_dir(campaign: Campaign, out_dir: str | os.PathLike, resume_only: bool = False) -> set[tuple[str, str, int]]:
-    """Check that DIR is empty or holds this campaign; write ``campaign.json`` and
-    ``campaign.toml``; return the keys of the flights already there."""
+def _lock(out_dir: Path):
+    """An exclusive lock on DIR for this process (released when it ends, however it ends), so
+    that two commands never fly into one campaign directory at once."""
+    import fcntl
+
+    fd = os.open(out_dir / ".lock", os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise CampaignError(f"--out {out_dir}: another flightctl command is flying into it; wait for it or "
+                            "choose another --out") from None
+    return fd
+
+
+def prepare_dir(campaign: Campaign, out_dir: str | os.PathLike, resume_only: bool = False) -> tuple[set, int]:
+    """Check that DIR is empty or holds this campaign and that no other command writes into it;
+    write ``campaign.json`` and ``campaign.toml``; return the keys (scenario, controller, index)
+    of the flights already there and the lock's file descriptor (close it to release DIR)."""
     from flightctl.flight.results import _atomic_write
 
     from flightctl.flight.results import clean_stale_temporaries, prepare_output_dir
@@ -549,6 +565,7 @@ def prepare_dir(campaign: Campaign, out_dir: str | os.PathLike, resume_only: boo
     elif d.is_dir() and any(d.iterdir()):
         raise CampaignError(f"--out {d}: is not empty and holds no campaign ({CAMPAIGN_JSON} is missing)")
     prepare_output_dir(d / OUTCOMES_DIR)
+    lock = _lock(d)
     clean_stale_temporaries(d / OUTCOMES_DIR)  # batches of a writer killed while writing them
     info = {"name": campaign.name, "source": campaign.source, "fingerprint": fp, "flights": campaign.flights,
             "scenarios": [s.name for s in campaign.scenarios], "controllers": list(campaign.controllers),
@@ -558,9 +575,9 @@ def prepare_dir(campaign: Campaign, out_dir: str | os.PathLike, resume_only: boo
         _atomic_write(d / CAMPAIGN_TOML, lambda p: Path(p).write_text(campaign.text))
     table = read_outcomes(d)
     if table is None:
-        return set()
+        return set(), lock
     return set(zip(table.column("scenario").to_pylist(), table.column("controller").to_pylist(),
-                   table.column("index").to_pylist()))
+                   table.column("index").to_pylist())), lock
 
 
 # ============================================================================ the runner
@@ -625,70 +642,78 @@ def run_campaign(campaign: Campaign, out_dir: str | os.PathLike, workers: int | 
     ``flight``: the function a worker calls with each :class:`FlightTask` (top level, importable
     on the workers; :func:`fly_task` flies it).
     """
-    from tqdm import tqdm
-
     if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
         raise CampaignError(f"--workers = {workers!r} is out of range: an integer >= 1")
     if int(retries) != retries or retries < 0:
         raise CampaignError(f"retries = {retries!r} is out of range: an integer >= 0")
     d = Path(out_dir)
-    done = prepare_dir(campaign, d, resume_only)
+    done, lock = prepare_dir(campaign, d, resume_only)
+    try:
+        return _fly(campaign, d, done, workers, scheduler, retries, show_progress, window, on_batch, flight)
+    finally:
+        os.close(lock)
+
+
+def _fly(campaign: Campaign, d: Path, done: set, workers, scheduler, retries, show_progress, window, on_batch,
+         flight) -> CampaignRun:
+    from tqdm import tqdm
+
     todo = [k for k in campaign.keys() if k not in done]
     total = campaign.flights * len(campaign.scenarios) * len(campaign.controllers)
     run = CampaignRun(out_dir=d, total=total, already=total - len(todo))
+    run_id = f"{int(time.time() * 1000):x}-{os.getpid()}"
     if not todo:
+        _compact(d, f"rows-{run_id}.parquet")
         return run
     t0 = time.perf_counter()
-    run_id = f"{int(time.time() * 1000):x}-{os.getpid()}"
     schema = row_schema(campaign)
-    written: list[Path] = []
-    client, cluster = _cluster(workers or os.cpu_count() or 1, scheduler)
+    pending = iter(todo)
+    tasks: dict[str, tuple[tuple, FlightTask]] = {}
+    rows: list[dict] = []
+    seq = 0
     bar = tqdm(total=total, initial=run.already, desc=campaign.name, unit="flight", disable=not show_progress,
                smoothing=0.05)
+
+    def flush() -> None:
+        """Append the finished rows as one batch file."""
+        nonlocal seq
+        if rows:
+            _write_batch(d, rows, schema, f"part-{run_id}-{seq:06d}.parquet")
+            seq += 1
+            run.flown += len(rows)
+            run.errors += sum(r["status"] == "error" for r in rows)
+            run.passed += sum(bool(r["all_limits_pass"]) for r in rows)
+            bar.update(len(rows))
+            bar.set_postfix_str(f"inside every limit {run.passed}/{run.flown}, errors {run.errors}")
+            rows.clear()
+            if on_batch is not None:
+                on_batch(run.flown)
+
+    def submit_next(client, n: int) -> list:
+        futs = []
+        for key in pending:
+            try:
+                task = campaign.task(*key)
+            except ValueError as exc:  # the draws make an invalid scenario: a row, not a stop
+                rows.append(error_row(None, key, campaign, f"invalid dispersed scenario: {str(exc).split(' --set: ', 1)[-1]}"))
+                continue
+            fut = client.submit(flight, task, key=f"flight-{campaign.name}-{key[0]}-{key[1]}-{key[2]}-{run_id}",
+                                retries=retries, pure=False)
+            tasks[fut.key] = (key, task)
+            futs.append(fut)
+            if len(futs) >= n:
+                break
+        return futs
+
+    client = cluster = None
     try:
         from distributed import as_completed
 
+        client, cluster = _cluster(workers or os.cpu_count() or 1, scheduler)
         if scheduler:
             _check_worker_versions(client)
         run.workers = sum(w.get("nthreads", 1) for w in client.scheduler_info(n_workers=-1)["workers"].values()) or 1
-        ahead = window or 4 * run.workers
-        pending = iter(todo)
-        tasks: dict[str, tuple[tuple, FlightTask]] = {}
-        rows: list[dict] = []
-
-        def submit_next(n: int) -> list:
-            futs = []
-            for key in pending:
-                try:
-                    task = campaign.task(*key)
-                except ValueError as exc:  # the draws make an invalid scenario: a row, not a stop
-                    rows.append(error_row(None, key, campaign, f"invalid dispersed scenario: {str(exc).split(' --set: ', 1)[-1]}"))
-                    continue
-                fut = client.submit(flight, task, key=f"flight-{campaign.name}-{key[0]}-{key[1]}-{key[2]}-{run_id}",
-                                    retries=retries, pure=False)
-                tasks[fut.key] = (key, task)
-                futs.append(fut)
-                if len(futs) >= n:
-                    break
-            return futs
-
-        seq = 0
-
-        def flush() -> None:
-            nonlocal seq
-            if rows:
-                written.append(_write_batch(d, rows, schema, f"part-{run_id}-{seq:06d}.parquet"))
-                seq += 1
-                run.flown += len(rows)
-                run.errors += sum(r["status"] == "error" for r in rows)
-                run.passed += sum(bool(r["all_limits_pass"]) for r in rows)
-                bar.update(len(rows))
-                bar.set_postfix_str(f"inside every limit {run.passed}/{run.flown}, errors {run.errors}")
-                rows.clear()
-                if on_batch is not None:
-                    on_batch(run.flown)
-
-        ac = as_completed(submit_next(ahead), with_results=False)
+        ac = as_completed(submit_next(client, window or 4 * run.workers), with_results=False)
         flush()  # rows of flights whose draws were invalid
         while not ac.is_empty():
             batch = ac.next_batch(block=True)
@@ -699,19 +724,19 @@ def run_campaign(campaign: Campaign, out_dir: str | os.PathLike, workers: int | 
                 except Exception as exc:  # the flight raised (after its retries), or its worker died
                     rows.append(error_row(task, key, campaign, _message(exc)))
                 fut.release()
-            more = submit_next(len(batch))
+            more = submit_next(client, len(batch))
             if more:
                 ac.update(more)
             flush()
-        _compact(d, written, f"part-{run_id}-all.parquet")
+        _compact(d, f"rows-{run_id}.parquet")
     except KeyboardInterrupt:  # keep what has finished; the same command flies the rest
         run.interrupted = True
         flush()
     finally:
         bar.close()
-        client.close()
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
     run.wall_s = time.perf_counter() - t0
     return run
-
