@@ -165,6 +165,13 @@ def fly_or_raise(task):
     return fly_task(task)
 
 
+def fly_or_die(task):
+    """A flight function whose first flight kills its worker process (as a crash of the simulator would)."""
+    if task.index == 0:
+        os._exit(3)
+    return fly_task(task)
+
+
 @pytest.fixture(scope="module")
 def cluster():
     from distributed import LocalCluster
@@ -218,6 +225,24 @@ def test_a_flight_that_raises_is_an_error_row_and_the_others_fly(tmp_path, clust
     assert rows[1]["all_limits_pass"] is False and rows[1]["td_sink_rate_fps"] is None
     assert rows[1]["disp_initial.h_rwy_ft"] == c.draws(1)["initial.h_rwy_ft"]
     assert rows[0]["status"] != "error" and rows[2]["status"] != "error"
+
+
+def test_a_flight_that_kills_its_worker_is_an_error_row(tmp_path):
+    """Dask retries a task whose worker died on another worker; past the scheduler's allowed
+    failures (0 here, 3 by default) it is an error row, and the other flights fly."""
+    import dask
+    from distributed import LocalCluster
+
+    c = load_campaign(write_campaign(tmp_path, flights=2, controllers=["pid"]))
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=":0") as lc:
+        # one flight submitted at a time: no second one sits on the worker to die with the first
+        run = run_campaign(c, tmp_path / "out", scheduler=lc.scheduler_address, show_progress=False, flight=fly_or_die,
+                           window=1)
+    rows = {r["index"]: r for r in read_outcomes(tmp_path / "out").to_pylist()}
+    assert (run.flown, run.errors) == (2, 1)
+    assert rows[0]["status"] == "error" and rows[0]["reason"].startswith("KilledWorker:")
+    assert rows[1]["status"] in ("landed", "crashed")
 
 
 def test_kill_9_loses_only_flights_in_the_air_and_the_same_command_flies_the_rest(tmp_path):
