@@ -27,3 +27,8 @@ def test_wilson_interval_at_the_ends_and_symmetry():
 def test_wilson_interval_refuses_impossible_counts(k, n):
     with pytest.raises(ValueError):
         wilson_interval(k, n)
+
+
+@pytest.mark.parametrize("n", [3, 10, 25, 41])  # n where the formula's rounding lands beside 0 or 1
+def test_wilson_interval_ends_are_exact_at_no_or_every_success(n):
+    assert wilson_interval(0, n)[0] == 0.0 and wilson_interval(n, n)[1] == 1.0

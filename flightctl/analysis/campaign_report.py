@@ -217,8 +217,8 @@ def fig_drivers(group: dict, top: int = 6):
         bins = [b for b in d["bins"] if b["n"]]
         labels = [str(b["value"]) if "value" in b else f"{b['low']:.4g}\n{b['high']:.4g}" for b in bins]
         rate = np.array([b["rate"] for b in bins])
-        lo = rate - np.array([b["wilson95_low"] for b in bins])
-        hi = np.array([b["wilson95_high"] for b in bins]) - rate
+        lo = np.maximum(rate - np.array([b["wilson95_low"] for b in bins]), 0.0)  # >= 0 whatever the rounding
+        hi = np.maximum(np.array([b["wilson95_high"] for b in bins]) - rate, 0.0)
         pos = np.arange(len(bins))
         ax.bar(pos, rate, color="tab:blue", alpha=0.6)
         ax.errorbar(pos, rate, yerr=[lo, hi], fmt="none", ecolor="0.2", capsize=3)

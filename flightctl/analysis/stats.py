@@ -26,4 +26,7 @@ def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float,
     den = 1.0 + z2 / n
     centre = (p + z2 / (2.0 * n)) / den
     half = z * math.sqrt(p * (1.0 - p) / n + z2 / (4.0 * n * n)) / den
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # at 0 (n) successes the low (high) end is exactly 0 (1); the formula's rounding leaves ~1e-17
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == trials else min(1.0, centre + half)
+    return lo, hi
