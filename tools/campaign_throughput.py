@@ -3,10 +3,11 @@
     python tools/campaign_throughput.py [--workers 2] [--flights 8] [--campaign FILE]
 
 One process flies flights 0..K-1 of the campaign one after the other (``fly_task``, no Dask); then
-``run_campaign`` flies flights 0..N*K-1 on a LocalCluster of N single-threaded workers into a
-scratch directory. Printed: flights per second and physics steps per second of each (steps
-normalise for flights of different lengths), the ratio N workers / (N x one process) on both
-(the issue's target: >= 0.9), the cluster's start-up time (not in the rate), the load average
+``run_campaign`` flies flights 0..N*K-1 on a LocalCluster of N single-threaded workers (started
+before the clock) into a scratch directory. Printed: flights per second and physics steps per
+second of each (steps normalise for flights of different lengths), the ratio N workers / (N x one
+process) on both (the issue's target: >= 0.9), the CPU time per flight in one process and on the
+workers (what the machinery costs per flight, whatever else the machine runs), the load average
 before and after. The default campaign is the shipped one's dispersions on a short approach
 (10,000 ft, 35,000 ft out), so a measurement takes a minute; ``--campaign dispersed-landing``
 measures full TAEM flights.
@@ -48,7 +49,17 @@ def short_campaign(tmp: Path):
                            "flights": 1, "seed": 1, "dispersions": disp}, "throughput", tmp)
 
 
+def _cpu_s() -> float:
+    """This process's CPU time (run on every worker)."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 def main(argv=None) -> int:
+    from distributed import Client, LocalCluster
+
     from flightctl.analysis.campaign import fly_task, load_campaign, read_outcomes, run_campaign
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -63,14 +74,18 @@ def main(argv=None) -> int:
         c = dataclasses.replace(c, scenarios=c.scenarios[:1], controllers=c.controllers[:1])
         sc, ctl = c.scenarios[0].name, c.controllers[0]
         load0 = os.getloadavg()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         steps1 = sum(fly_task(c.task(sc, ctl, i))["physics_steps"] for i in range(k))
-        one_s = time.perf_counter() - t0
+        one_s, one_cpu = time.perf_counter() - t0, time.process_time() - c0
         marks = []
-        t1 = time.perf_counter()
-        run = run_campaign(dataclasses.replace(c, flights=n * k), tmp / "out", workers=n, show_progress=False,
-                           on_batch=lambda done: marks.append((time.perf_counter(), done)))
-        total_s = time.perf_counter() - t1
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                          dashboard_address=":0") as lc, Client(lc) as client:
+            cpu0 = sum(client.run(_cpu_s).values())
+            t1 = time.perf_counter()
+            run = run_campaign(dataclasses.replace(c, flights=n * k), tmp / "out", scheduler=lc.scheduler_address,
+                               show_progress=False, on_batch=lambda done: marks.append((time.perf_counter(), done)))
+            total_s = time.perf_counter() - t1
+            workers_cpu = sum(client.run(_cpu_s).values()) - cpu0
         stepsn = sum(read_outcomes(tmp / "out").column("physics_steps").to_pylist())
         load1 = os.getloadavg()
     # the Dask rate from the first row to the last (the cluster's start-up and the first flights'
@@ -82,10 +97,13 @@ def main(argv=None) -> int:
     steps_rate_n = stepsn / run.wall_s
     print(f"campaign {c.name}: {sc} / {ctl}; machine: {os.cpu_count()} cores, load average before "
           f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
-    print(f"one process : {k} flights in {one_s:.1f} s = {rate_1:.3f} flights/s, {steps_rate_1:.0f} physics steps/s")
-    print(f"{n} workers   : {n * k} flights in {run.wall_s:.1f} s with the cluster's start "
-          f"({total_s:.1f} s with the directory's set-up): whole run {n * k / run.wall_s:.3f} flights/s, "
-          f"{steps_rate_n:.0f} physics steps/s; first to last row {rate_n:.3f} flights/s")
+    print(f"one process : {k} flights in {one_s:.1f} s = {rate_1:.3f} flights/s, {steps_rate_1:.0f} physics steps/s; "
+          f"CPU {one_cpu / k:.3f} s per flight")
+    print(f"{n} workers   : {n * k} flights in {run.wall_s:.1f} s ({total_s:.1f} s with the directory's set-up): "
+          f"{n * k / run.wall_s:.3f} flights/s, {steps_rate_n:.0f} physics steps/s; first to last row "
+          f"{rate_n:.3f} flights/s; workers' CPU {workers_cpu / (n * k):.3f} s per flight")
+    print(f"CPU per flight on a worker / in one process: {workers_cpu / (n * k) / (one_cpu / k):.3f} "
+          "(per-flight cost of the machinery; the wall-clock ratios below also carry the machine's other load)")
     print(f"ratio N workers / (N x one process): flights/s {rate_n / (n * rate_1):.2f} (first-to-last row), "
           f"{n * k / run.wall_s / (n * rate_1):.2f} (whole run); physics steps/s {steps_rate_n / (n * steps_rate_1):.2f}")
     return 0
