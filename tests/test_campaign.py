@@ -343,6 +343,8 @@ def test_summary_counts_rates_percentiles_and_drivers(tmp_path):
     assert top["logistic_coef_per_sigma"] > 2.0  # more wind, more failures
     turb = next(d for d in g["drivers"] if d["input"] == "wind.turbulence")
     assert [(b["value"], b["n"], b["pass"]) for b in turb["bins"]] == [("light", 50, 25), ("none", 50, 25)]
+    vs = turb["logistic_coef_vs"]  # a choice enters the fit as indicators against its best value
+    assert vs["reference"] == "light" and set(vs["coef"]) == {"none"} and abs(vs["coef"]["none"]) < 1.0
     assert json.loads(paths["json"].read_text())["groups"][0]["flights"] == 100
     page = paths["html"].read_text()
     assert page.count("<img ") == 2 and "50.0 %" in page

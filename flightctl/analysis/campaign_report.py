@@ -11,9 +11,10 @@
 * ``percentiles`` 1/5/50/95/99 of the touchdown sink rate, KEAS, x and y (flights that touched down);
 * ``drivers``: for each dispersed input, the pass rate in five equally populated bins of the input
   (one bin per value for a choice), with Wilson intervals, and ``spread`` = the best bin's rate
-  minus the worst's; and ``logistic``: a joint logistic fit of failure on the numeric inputs,
-  standardised, so a coefficient is the change in log-odds of failing per standard deviation of
-  that input (with the others held). Inputs are listed by spread, largest first.
+  minus the worst's; and a joint logistic fit of failure on every input: a numeric input
+  standardised (``logistic_coef_per_sigma``: the change in log-odds of failing per standard
+  deviation, the others held), a choice by one indicator per value against the value that passes
+  most often (``logistic_coef_vs``). Inputs are listed by spread, largest first.
 """
 
 from __future__ import annotations
@@ -92,6 +93,42 @@ def logistic_fit(X: np.ndarray, fail: np.ndarray, ridge: float = 1e-2, iteration
     return b
 
 
+def _fit_drivers(drivers: list[dict], values: dict[str, list], passed: list[bool]) -> None:
+    """The joint logistic fit of failure on every input that varies: a numeric input standardised
+    (``logistic_coef_per_sigma``), a choice as one indicator per value against the value that
+    passes most often (``logistic_coef_vs``: ``{"reference": value, "coef": {value: c}}``)."""
+    cols, names = [], []
+    for d in drivers:
+        v = values[d["input"]]
+        if not d["bins"]:
+            continue
+        if "low" in d["bins"][0]:
+            x = np.array([np.nan if a is None else float(a) for a in v])
+            sd = float(np.nanstd(x))
+            if sd > 0:
+                cols.append((x - np.nanmean(x)) / sd)
+                names.append((d, None))
+        elif len(d["bins"]) > 1:
+            ref = max(d["bins"], key=lambda b: (b["rate"] or 0.0, b["n"]))["value"]
+            d["logistic_coef_vs"] = {"reference": ref, "coef": {}}
+            for b in d["bins"]:
+                if b["value"] != ref:
+                    cols.append(np.array([1.0 if a == b["value"] else 0.0 for a in v]))
+                    names.append((d, b["value"]))
+    if not cols:
+        return
+    X = np.column_stack(cols)
+    keep = np.isfinite(X).all(axis=1)
+    coef = logistic_fit(X[keep], ~np.asarray(passed, dtype=bool)[keep])
+    if coef is None:
+        return
+    for (d, level), c in zip(names, coef[1:]):
+        if level is None:
+            d["logistic_coef_per_sigma"] = float(c)
+        else:
+            d["logistic_coef_vs"]["coef"][level] = float(c)
+
+
 def _group_summary(rows: dict[str, list], idx: np.ndarray, inputs: list[str]) -> dict[str, Any]:
     from flightctl.analysis.metrics import TOUCHDOWN_LIMITS
 
@@ -117,20 +154,9 @@ def _group_summary(rows: dict[str, list], idx: np.ndarray, inputs: list[str]) ->
         bins = binned_pass_rate(col(f"disp_{key}"), passed)
         rates = [b["rate"] for b in bins if b["n"] >= max(5, n // (4 * N_BINS))]
         spread = (max(rates) - min(rates)) if len(rates) >= 2 else None
-        drivers.append({"input": key, "bins": bins, "spread": spread, "logistic_coef_per_sigma": None})
-    numeric = [d for d in drivers if d["bins"] and "low" in d["bins"][0]]
-    if numeric:
-        X = np.array([[np.nan if v is None else float(v) for v in col(f"disp_{d['input']}")] for d in numeric]).T
-        keep = np.isfinite(X).all(axis=1)
-        X = X[keep]
-        sd = X.std(axis=0)
-        use = sd > 0
-        if use.any():
-            Z = (X[:, use] - X[:, use].mean(axis=0)) / sd[use]
-            coef = logistic_fit(Z, ~np.asarray(passed, dtype=bool)[keep])
-            if coef is not None:
-                for d, c in zip([d for d, u in zip(numeric, use) if u], coef[1:]):
-                    d["logistic_coef_per_sigma"] = float(c)
+        drivers.append({"input": key, "bins": bins, "spread": spread, "logistic_coef_per_sigma": None,
+                        "logistic_coef_vs": None})
+    _fit_drivers(drivers, {d["input"]: col(f"disp_{d['input']}") for d in drivers}, passed)
     drivers.sort(key=lambda d: -1.0 if d["spread"] is None else -d["spread"])
     g["drivers"] = drivers
     return g
@@ -244,6 +270,15 @@ def _n(v, fmt="{:.2f}") -> str:
     return "-" if v is None else fmt.format(v)
 
 
+def _coef_text(d: dict) -> str:
+    if d["logistic_coef_per_sigma"] is not None:
+        return f"{d['logistic_coef_per_sigma']:+.2f} per sigma"
+    vs = d.get("logistic_coef_vs")
+    if vs and vs["coef"]:
+        return ", ".join(f"{k} {c:+.2f}" for k, c in vs["coef"].items()) + f" (against {vs['reference']})"
+    return "-"
+
+
 def render_html(summary: dict, figures: list[tuple[str, str, bytes]]) -> str:
     import base64
 
@@ -283,9 +318,10 @@ def render_html(summary: dict, figures: list[tuple[str, str, bytes]]) -> str:
                 b64 = base64.b64encode(item[1]).decode("ascii")
                 out.append(f"<figure><img alt='{e(item[0])}' src='data:image/png;base64,{b64}'>"
                            f"<figcaption>{e(item[0])}</figcaption></figure>")
-        head = ["input", "spread of the bins' pass rates", "logistic coefficient per sigma", "bins: pass/n"]
-        body = [[d["input"], _pct(d["spread"]), _n(d["logistic_coef_per_sigma"], "{:+.2f}"),
-                 "; ".join(f"{b['pass']}/{b['n']}" for b in d["bins"])] for d in g["drivers"]]
+        head = ["input", "spread of the bins' pass rates", "logistic coefficient (log-odds of failing)", "bins: pass/n"]
+        body = [[d["input"], _pct(d["spread"]), _coef_text(d),
+                 "; ".join(f"{b.get('value', '')}{' ' if 'value' in b else ''}{b['pass']}/{b['n']}" for b in d["bins"])]
+                for d in g["drivers"]]
         if body:
             out.append("<p>Which inputs drive the failures (largest spread first):</p>" + _html_table(head, body))
     out.append("</body></html>")
