@@ -39,6 +39,8 @@ DISPERSIONS = {
     "wind.steady_from_rwy_deg": {"dist": "uniform", "low": 0.0, "high": 360.0},
     "wind.turbulence": {"dist": "choice", "values": ["none", "light"]},
     "seed": {"dist": "uniform", "low": 0, "high": 1000},
+    "vehicle.mass_scale": {"dist": "normal", "mean": 1.0, "sigma": 0.01, "low": 0.97, "high": 1.03},
+    "aero.Cm_bias": {"dist": "uniform", "low": -0.003, "high": 0.003},
 }
 
 
@@ -120,6 +122,8 @@ def test_distributions_against_their_closed_forms():
     ({"wind.turbulence": {"dist": "choice", "values": ["light", "stormy"]}}, 'wind.turbulence = "stormy" is not one of'),
     ({"seed": {"dist": "uniform", "low": 0.5, "high": 9}}, "seed is an integer"),
     ({"wind.steady_kt": {"dist": "normal", "mean": 5.0}}, "sigma is required"),
+    ({"aero.CL_scale": {"dist": "uniform", "low": 0.2, "high": 1.0}}, "aero.CL_scale = 0.2 is out of range [0.5, 2.0]"),
+    ({"vehicle.mass_scale": {"dist": "normal", "mean": 1.0, "sigma": 0.1}}, "allows [0.5, 2.0]: give low and high"),
 ])
 def test_bad_dispersions_are_one_line_naming_the_file_and_key(disp, words):
     with pytest.raises(CampaignError) as e:
@@ -145,7 +149,9 @@ def test_the_shipped_campaign_loads_and_fits_the_nominal_envelope():
     c = load_campaign("dispersed-landing")
     assert c.flights * len(c.controllers) * len(c.scenarios) == 1000
     keys = {d.key for d in c.dispersions}
-    assert {"initial.x_rwy_ft", "initial.h_rwy_ft", "initial.mach", "wind.steady_kt", "wind.turbulence", "seed"} <= keys
+    assert {"initial.x_rwy_ft", "initial.h_rwy_ft", "initial.mach", "wind.steady_kt", "wind.turbulence", "seed",
+            "aero.CL_scale", "aero.CD_scale", "aero.Cm_bias", "vehicle.mass_scale", "vehicle.cg_x_shift_in",
+            "vehicle.inertia_scale", "aero.wing_flaps_effectiveness_scale"} <= keys
     text = (ROOT / "campaigns" / "dispersed-landing.toml").read_text()
     for d in c.dispersions:  # each dispersion says where it comes from
         line = next(l for l in text.splitlines() if l.startswith(f'"{d.key}"'))
