@@ -4,7 +4,7 @@ In the repository they stay at the top level (``aircraft/``, ``scenarios/``, ``c
 build maps them into the package as ``flightctl.aircraft``, ``flightctl.scenarios`` and
 ``flightctl.campaigns`` (``pyproject.toml``,
 ``[tool.setuptools.package-dir]``), so a wheel carries them and an editable install sees the
-checkout's folders. Both are found through :mod:`importlib.resources`.
+checkout's folders. All are found through :mod:`importlib.resources`.
 """
 
 from __future__ import annotations
