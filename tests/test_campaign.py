@@ -298,6 +298,11 @@ def test_campaign_command_bad_input_exits_2_and_writes_nothing(tmp_path):
     assert f"{bad}: dispersions.initial.mach" in p.stderr and not (tmp_path / "o").exists()
     p = subprocess.run([sys.executable, "-m", "flightctl", "campaign-report", str(tmp_path)], capture_output=True, text=True)
     assert p.returncode == 2 and "holds no outcome rows" in p.stderr
+    good = write_campaign(tmp_path, flights=1)
+    p = subprocess.run([sys.executable, "-m", "flightctl", "campaign", str(good), "--out", str(tmp_path / "new"), "--resume"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "--resume, but the directory holds no campaign" in p.stderr
+    assert not (tmp_path / "new" / "outcomes").exists()
 
 
 # ----------------------------------------------------------------------------- statistics

@@ -348,9 +348,10 @@ def load_campaign(path: str | os.PathLike) -> Campaign:
     from flightctl.core.resources import campaign_dir
 
     p = Path(path)
+    label = str(path)
     if not p.suffix and "/" not in str(path) and not p.exists():
         p = campaign_dir() / f"{path}.toml"
-    label = str(path)
+        label = f"campaigns/{p.name}"
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
