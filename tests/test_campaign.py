@@ -208,6 +208,13 @@ def test_campaign_rows_resume_and_equal_the_flight_flown_directly(tmp_path, clus
     direct = outcome(attach_metrics(fly(task.scenario, make_autopilot("smc"))))
     assert {k: v for k, v in direct.items() if k not in ("wall_time_s", "host")} == \
         {k: r[k] for k in direct if k not in ("wall_time_s", "host")}
+    # and what flightctl fly flies with the draws as --set
+    from flightctl.cli import main
+
+    argv = ["fly", str(tmp_path / "short.toml"), "--controller", "smc", "--out", str(tmp_path / "fly")]
+    assert main(argv + [a for o in c.overrides(1) for a in ("--set", o)]) == 0
+    td = json.loads((tmp_path / "fly" / "summary.json").read_text())["touchdown"]
+    assert {k: td[k] for k in td} == {k: r[f"td_{k}"] for k in td}
     # the same command again flies nothing; more flights fly only the new ones
     assert run_campaign(c, out, scheduler=cluster, show_progress=False).flown == 0
     import dataclasses
