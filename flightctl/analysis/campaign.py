@@ -684,8 +684,8 @@ def _fly(campaign: Campaign, d: Path, done: set, workers, scheduler, retries, sh
             run.flown += len(rows)
             run.errors += sum(r["status"] == "error" for r in rows)
             run.passed += sum(bool(r["all_limits_pass"]) for r in rows)
+            bar.set_postfix_str(f"inside every limit {run.passed}/{run.flown}, errors {run.errors}", refresh=False)
             bar.update(len(rows))
-            bar.set_postfix_str(f"inside every limit {run.passed}/{run.flown}, errors {run.errors}")
             rows.clear()
             if on_batch is not None:
                 on_batch(run.flown)
