@@ -7,8 +7,8 @@ One process flies flights 0..K-1 of the campaign one after the other (``fly_task
 before the clock) into a scratch directory. Printed: flights per second and physics steps per
 second of each (steps normalise for flights of different lengths), the ratio N workers / (N x one
 process) on both (the issue's target: >= 0.9), the CPU time per flight in one process and on the
-workers (what the machinery costs per flight, whatever else the machine runs), the load average
-before and after. The default campaign is the shipped one's dispersions on a short approach
+workers and their ratio per physics step (what the machinery costs, whatever else the machine
+runs), the load average before and after. The default campaign is the shipped one's dispersions on a short approach
 (10,000 ft, 35,000 ft out), so a measurement takes a minute; ``--campaign dispersed-landing``
 measures full TAEM flights.
 """
@@ -102,8 +102,8 @@ def main(argv=None) -> int:
     print(f"{n} workers   : {n * k} flights in {run.wall_s:.1f} s ({total_s:.1f} s with the directory's set-up): "
           f"{n * k / run.wall_s:.3f} flights/s, {steps_rate_n:.0f} physics steps/s; first to last row "
           f"{rate_n:.3f} flights/s; workers' CPU {workers_cpu / (n * k):.3f} s per flight")
-    print(f"CPU per flight on a worker / in one process: {workers_cpu / (n * k) / (one_cpu / k):.3f} "
-          "(per-flight cost of the machinery; the wall-clock ratios below also carry the machine's other load)")
+    print(f"CPU per physics step on a worker / in one process: {workers_cpu / stepsn / (one_cpu / steps1):.3f} "
+          "(what the machinery costs; the wall-clock ratios below also carry the machine's other load)")
     print(f"ratio N workers / (N x one process): flights/s {rate_n / (n * rate_1):.2f} (first-to-last row), "
           f"{n * k / run.wall_s / (n * rate_1):.2f} (whole run); physics steps/s {steps_rate_n / (n * steps_rate_1):.2f}")
     return 0
