@@ -42,10 +42,6 @@ def _rate(passed: int, n: int) -> dict[str, float | int | None]:
     return {"n": n, "pass": passed, "rate": passed / n if n else None, "wilson95_low": lo, "wilson95_high": hi}
 
 
-def _f(v) -> float | None:
-    return None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
-
-
 def binned_pass_rate(values: Sequence, passed: Sequence[bool], bins: int = N_BINS) -> list[dict]:
     """Pass rate per bin of one input: equally populated bins of a numeric input (edges at its
     quantiles, the last bin closed), one bin per value of a string or boolean input."""
