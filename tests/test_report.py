@@ -113,8 +113,8 @@ def test_report_contains_every_figure_and_table(built):
             assert f"](figures/{sc}-{k}.png)" in md
         seg_html = html.split(f"id='case-{sc}'")[1].split("id='case-")[0]
         assert len(re.findall(r"src='data:image/png;base64,[A-Za-z0-9+/=]{100,}'", seg_html)) == len(kinds)
-        for title, _fn in R.TABLES:
-            assert seg_html.count(f"<h3>{title}</h3><table>") == 1, title
+        for title, fn in R.TABLES:  # the faults table only where a run has a fault (none here)
+            assert seg_html.count(f"<h3>{title}</h3><table>") == (0 if fn is R.table_faults else 1), title
     # self-contained: no file references in the html
     assert "figures/" not in html and "src='http" not in html
     assert len(list((out / "figures").glob("*.png"))) == sum(map(len, EXPECTED_FIGS.values()))

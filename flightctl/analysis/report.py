@@ -47,6 +47,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from flightctl.analysis import metrics as M
+from flightctl.flight.events import FAULT, FAULT_EVENT_KINDS
 from flightctl.flight.parts.recorder import STATE_COLUMNS, SURFACE_COLUMNS
 from flightctl.flight.results import (TIMESERIES_FILE, RunResult, _jsonable, clean_stale_temporaries, make_temporary_dir,
                                       prepare_output_dir)
@@ -323,7 +324,22 @@ def table_excursions(case: Case) -> tuple[list[str], list[list[str]]]:
     return head, rows
 
 
-TABLES = (("Status", table_status), ("Tracking errors (|measured - command|, whole flight and gust window)", table_tracking),
+def table_faults(case: Case) -> tuple[list[str], list[list[str]]] | None:
+    """The actuator faults, their detection and the allocator's answer, by time (None: no fault)."""
+    head = ["controller", "t (s)", "event", "what"]
+    rows = [[c, f"{float(ev['t_s']):.2f}", str(ev["kind"]), str(ev.get("text", ""))]
+            for c, run in case.runs.items() for ev in run.events
+            if isinstance(ev, Mapping) and ev.get("kind") in FAULT_EVENT_KINDS and ev.get("t_s") is not None]
+    return (head, rows) if rows else None
+
+
+def fault_times(run: RunResult) -> list[float]:
+    return [float(ev["t_s"]) for ev in run.events
+            if isinstance(ev, Mapping) and ev.get("kind") == FAULT and ev.get("t_s") is not None]
+
+
+TABLES = (("Status", table_status), ("Actuator faults (occurrence, detection, reallocation)", table_faults),
+          ("Tracking errors (|measured - command|, whole flight and gust window)", table_tracking),
           ("Peak excursions", table_excursions),
           ("Touchdown conditions against the limits", table_touchdown),
           ("Surface activity (whole flight; gust window where there is one)", table_surfaces))
@@ -433,6 +449,8 @@ def fig_surfaces(case: Case, colors) -> Figure:
                     ax.plot(t, run[f"{s}_cmd_deg"], "--", color=col, lw=0.8, label=f"{s} cmd")
                 if f"{s}_pos_deg" in run.columns:
                     ax.plot(t, run[f"{s}_pos_deg"], linestyle=styles[0], color=col, lw=1.1, label=f"{s} pos")
+            for t_f in fault_times(run):
+                ax.axvline(t_f, color="r", lw=0.8, ls=":")
             ax.grid(True, alpha=0.3)
             if j == 0:
                 ax.set_ylabel(f"{group} (deg)")
@@ -442,7 +460,8 @@ def fig_surfaces(case: Case, colors) -> Figure:
         axes[-1][j].set_xlabel("t (s)")
     fig.suptitle(f"{case.scenario}: surface deflections, command (dashed) and position (solid)")
     return Figure("surfaces", "Surface deflections: wing flaps, body flaps, rudder (command and position)",
-                  "One column per controller; dashed: allocator command, solid: actuator position.",
+                  "One column per controller; dashed: allocator command, solid: actuator position; red dotted "
+                  "vertical: an actuator fault occurs.",
                   f"{_slug(case.scenario)}-surfaces.png", _png(fig))
 
 
@@ -740,7 +759,9 @@ def render_markdown(cases: Sequence[Case], title: str) -> str:
         out += [f"- {h}" for h in case.headline] or ["- (one controller only: no comparison)"]
         out.append("")
         for name, fn in TABLES:
-            out += [f"### {name}", "", _md_table(*fn(case)), ""]
+            table = fn(case)
+            if table is not None:
+                out += [f"### {name}", "", _md_table(*table), ""]
         for f in case.figures:
             out += [f"### {f.title}", "", f"![{f.title}](figures/{f.filename})", "", f"*{f.caption}*", ""]
     return "\n".join(out) + "\n"
@@ -759,7 +780,9 @@ def render_html(cases: Sequence[Case], title: str) -> str:
         items = "".join(f"<li>{e(h)}</li>" for h in case.headline) or "<li>(one controller only: no comparison)</li>"
         out.append(f"<div class='headline'><b>Headline</b><ul>{items}</ul></div>")
         for name, fn in TABLES:
-            out.append(f"<h3>{e(name)}</h3>" + _html_table(*fn(case)))
+            table = fn(case)
+            if table is not None:
+                out.append(f"<h3>{e(name)}</h3>" + _html_table(*table))
         for f in case.figures:
             b64 = base64.b64encode(f.png).decode("ascii")
             out.append(f"<figure id='fig-{e(sid)}-{e(f.kind)}'><h3>{e(f.title)}</h3>"

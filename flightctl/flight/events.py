@@ -23,6 +23,10 @@ from dataclasses import dataclass, field
 from flightctl.core.state import VehicleState
 
 LANDED, CRASHED, DIVERGED, TIMEOUT, RUNNING = "landed", "crashed", "diverged", "timeout", "running"
+# event kinds of an actuator fault (flightctl.flight.parts.faults): it occurs, the flight software
+# detects it, the allocator reallocates (or cannot)
+FAULT, FAULT_DETECTED, RECONFIGURED = "fault", "fault_detected", "reconfigured"
+FAULT_EVENT_KINDS = (FAULT, FAULT_DETECTED, RECONFIGURED)
 GROUND_PROXIMITY_FT = 3.0  # CG height below which a flight with the gear not down has crashed
 
 

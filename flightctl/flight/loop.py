@@ -6,6 +6,8 @@ parallel processes.
 The parts (:mod:`flightctl.flight.parts`), in the order they run within a physics step k (rate
 ``scenario.sim.rate_hz``, default 120 Hz), each only at the steps it is due:
 
+  faults       the scenario's actuator faults and their detection, at their times (if any);
+  (delays)     the command and measurement delay lines, if the scenario's sensors have delays;
   sensors      the measurement, at the steps guidance or the autopilot runs (truth by default);
   guidance     TAEM 2 Hz, approach/landing 10 Hz (zero-order hold between), the gear command;
   autopilot    every ``ap_every`` steps: the physics rate's nearest whole divisor to its rate
@@ -43,10 +45,11 @@ from flightctl.flight.initial import apply_dispersions, check_initial_condition,
 from flightctl.flight.parts.autopilot import AllocatorPart, AutopilotPart
 from flightctl.flight.parts.base import FlightContext
 from flightctl.flight.parts.environment import EnvironmentPart
+from flightctl.flight.parts.faults import FaultsPart
 from flightctl.flight.parts.guidance import GuidancePart
 from flightctl.flight.parts.monitor import MonitorPart
 from flightctl.flight.parts.recorder import ProgressPart, RecorderPart, StreamerPart
-from flightctl.flight.parts.sensors import SensorsPart
+from flightctl.flight.parts.sensors import sensor_parts
 from flightctl.flight.results import RunResult
 from flightctl.vehicle.sim import Simulation
 
@@ -65,7 +68,8 @@ def schedule(scenario, sim, autopilot, guidance, cfg: FlightConfig, ap_every: in
 
     recorder = RecorderPart(autopilot, rec_every)
     parts = [
-        SensorsPart(),
+        *([FaultsPart(scenario.faults)] if scenario.faults else []),
+        *sensor_parts(scenario, sim.rate_hz, ap_every),
         GuidancePart(guidance, PHASE_NAMES),
         AutopilotPart(autopilot, ap_every),
         AllocatorPart(make_allocator(cfg.allocator), ap_every),

@@ -24,7 +24,8 @@ from typing import Any, Iterable
 
 from flightctl.core.resources import scenario_dir as shipped_scenario_dir
 from flightctl.environment.wind import GUST_AXES, TURB_MODELS, TURBULENCE_PRESETS
-from flightctl.vehicle.surfaces import COEFFICIENTS, SURFACE_GROUPS
+from flightctl.flight.sensors_model import SENSOR_KEYS, SENSOR_PRESET_NAMES, SENSOR_PRESETS
+from flightctl.vehicle.surfaces import COEFFICIENTS, FAULT_KINDS, LIMITS_DEG, SURFACE_GROUPS, SURFACE_ORDER
 
 
 class ScenarioError(ValueError):
@@ -43,7 +44,8 @@ def _one_line(text: str) -> str:
 MAX_FILE_BYTES = 1_000_000
 """A scenario file is a few hundred bytes; anything over this is refused unread."""
 MAX_DEPTH = 4
-"""Tables and arrays nest at most this deep (the schema's deepest key, ``events.N.KEY``, is 3)."""
+"""Tables and arrays nest at most this deep (the schema's deepest keys, ``events.N.KEY`` and
+``faults.N.KEY``, are 3)."""
 MAX_NAME_BYTES = 100
 """A scenario's name becomes a directory name (``<name>-<controller>``): at most this many
 bytes of UTF-8, so that it and the temporary names beside it stay under the file systems' 255."""
@@ -201,6 +203,73 @@ Event = AlphaImposedEvent | CosineGustEvent
 
 
 @dataclass(frozen=True)
+class SensorsSpec:
+    """The ``[sensors]`` table: a preset (flightctl.flight.sensors_model.SENSOR_PRESETS) and the values
+    given on top of it, as (key, value) pairs in schema order; ``values()`` resolves them."""
+
+    preset: str = "ideal"
+    overrides: tuple[tuple[str, float], ...] = ()
+
+    def values(self) -> dict[str, float]:
+        return {**SENSOR_PRESETS[self.preset], **dict(self.overrides)}
+
+    def to_table(self) -> dict[str, Any]:
+        return {"preset": self.preset, **dict(self.overrides)}
+
+
+_SURFACE_LIMITS = dict(zip(SURFACE_ORDER, LIMITS_DEG))
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """One ``[[faults]]`` entry: an actuator fault of ``surface`` (or every surface: ``"all"``) from
+    ``t_s`` on, flown by JSBSim (aircraft/hl20/README.md), and the time after which the flight
+    software detects it (``detect_delay_s``; None: never). The kind's value: ``position_deg`` or
+    ``position_frac`` (jam), ``stop`` (hardover), ``factor`` (loss_of_effectiveness),
+    ``rate_limit_dps`` (rate_limit); float has none (the surface goes to 0 deg)."""
+
+    kind: str
+    surface: str
+    t_s: float
+    detect_delay_s: float | None = None
+    position_deg: float | None = None
+    position_frac: float | None = None
+    stop: str | None = None
+    factor: float | None = None
+    rate_limit_dps: float | None = None
+
+    @property
+    def surfaces(self) -> tuple[str, ...]:
+        return SURFACE_ORDER if self.surface == "all" else (self.surface,)
+
+    def value(self, surface: str | None = None) -> float:
+        """The fault's value for one of its surfaces: the jam position (deg), +1 / -1 (hardover to
+        the upper / lower stop), 0 (float), the remaining effectiveness, the rate limit (deg/s)."""
+        if self.kind == "jam":
+            if self.position_deg is not None:
+                return self.position_deg
+            lo, hi = _SURFACE_LIMITS[surface or self.surface]
+            return lo + self.position_frac * (hi - lo)
+        if self.kind == "hardover":
+            return 1.0 if self.stop == "upper" else -1.0
+        if self.kind == "loss_of_effectiveness":
+            return self.factor
+        if self.kind == "rate_limit":
+            return self.rate_limit_dps
+        return 0.0
+
+    def describe(self) -> str:
+        """One line: what fails and how (the event text)."""
+        what = {"jam": lambda: f"jammed at {self.value():+.1f} deg",
+                "hardover": lambda: f"hardover to its {self.stop} stop",
+                "float": lambda: "floating (to 0 deg)",
+                "loss_of_effectiveness": lambda: f"{100.0 * (1.0 - self.factor):.0f} % loss of effectiveness",
+                "rate_limit": lambda: f"rate limited to {self.rate_limit_dps:g} deg/s"}[self.kind]()
+        who = "every surface" if self.surface == "all" else self.surface
+        return f"{who} {what}"
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -213,6 +282,8 @@ class Scenario:
     events: tuple[Event, ...] = ()
     vehicle: VehicleSpec = field(default_factory=VehicleSpec)
     aero: AeroSpec = field(default_factory=AeroSpec)
+    sensors: SensorsSpec = field(default_factory=SensorsSpec)
+    faults: tuple[FaultSpec, ...] = ()
     source: str = field(default="", compare=False)
     """Label of the file it came from (for messages); not part of the scenario's content."""
     overrides: tuple[str, ...] = field(default=(), compare=False)
@@ -237,6 +308,10 @@ class Scenario:
         }
         if self.events:
             d["events"] = [table(e) for e in self.events]
+        if self.sensors != SensorsSpec():
+            d["sensors"] = self.sensors.to_table()
+        if self.faults:
+            d["faults"] = [table(f) for f in self.faults]
         return d
 
 
@@ -363,10 +438,43 @@ AERO_SCHEMA: dict[str, _F] = {
        for g in SURFACE_GROUPS},
 }
 
+SENSORS_SCHEMA: dict[str, _F] = {
+    "preset": _F("enum", "ideal", choices=SENSOR_PRESET_NAMES,
+                 doc="ideal: the true state (no error, no delay); nominal, degraded: docs/sensors.md"),
+    **{k: _num(0, hi, doc=f"{meaning}, {unit} (default: the preset's)") for k, (unit, hi, meaning) in SENSOR_KEYS.items()},
+}
+
+_FAULT_KIND = _F("enum", _REQUIRED, choices=FAULT_KINDS)
+FAULT_COMMON_SCHEMA: dict[str, _F] = {
+    "kind": _FAULT_KIND,
+    "surface": _F("enum", _REQUIRED, choices=(*SURFACE_ORDER, "all"),
+                  doc='the failed surface; "all" only for rate_limit and loss_of_effectiveness'),
+    "t_s": _num(0, 3600, _REQUIRED, doc="time the fault occurs (below sim.t_max_s)"),
+    "detect_delay_s": _num(0, 3600, doc="the flight software detects it this long after it occurs and the "
+                                        "constrained allocator reallocates; absent: never detected"),
+}
+FAULT_SCHEMAS: dict[str, dict[str, _F]] = {
+    "jam": {**FAULT_COMMON_SCHEMA,
+            "position_deg": _num(-60, 60, doc="jam position, inside the surface's limits (exactly one of "
+                                              "position_deg, position_frac)"),
+            "position_frac": _num(0, 1, doc="jam position as a fraction of the surface's travel: 0 its lower "
+                                            "stop, 1 its upper")},
+    "hardover": {**FAULT_COMMON_SCHEMA,
+                 "stop": _F("enum", _REQUIRED, choices=("upper", "lower"), doc="the stop it runs to at its rate limit")},
+    "float": dict(FAULT_COMMON_SCHEMA),
+    "loss_of_effectiveness": {**FAULT_COMMON_SCHEMA,
+                              "factor": _num(0, 1, _REQUIRED, doc="what remains of its aerodynamic increments "
+                                                                  "(0.5: a 50 % loss)")},
+    "rate_limit": {**FAULT_COMMON_SCHEMA,
+                   "rate_limit_dps": _num(0, 30, _REQUIRED, lo_open=True, doc="its actuator's reduced rate limit")},
+}
+FAULT_ALL_KINDS = ("rate_limit", "loss_of_effectiveness")  # the kinds that may name "all" surfaces
+
 TABLE_SCHEMAS: dict[str, dict[str, _F]] = {
     "initial": INITIAL_SCHEMA, "runway": RUNWAY_SCHEMA, "sim": SIM_SCHEMA, "wind": WIND_SCHEMA,
-    "vehicle": VEHICLE_SCHEMA, "aero": AERO_SCHEMA,
+    "vehicle": VEHICLE_SCHEMA, "aero": AERO_SCHEMA, "sensors": SENSORS_SCHEMA,
 }
+ARRAYS = ("events", "faults")  # arrays of tables, addressed as NAME.N.KEY
 
 # Setting a key in a later layer (child file or --set) removes these keys from earlier layers.
 _CLEARS: dict[str, tuple[str, ...]] = {
@@ -379,6 +487,8 @@ _CLEARS: dict[str, tuple[str, ...]] = {
     "wind.shear.from_rwy_deg": ("wind.shear.from_deg",),
     "t_start_s": ("h_start_ft",),  # inside an event
     "h_start_ft": ("t_start_s",),
+    "position_deg": ("position_frac",),  # inside a jam fault
+    "position_frac": ("position_deg",),
 }
 _NOT_INHERITED = ("name", "description", "verifies", "base")
 
@@ -486,7 +596,7 @@ def _exactly_one(ctx: _Ctx, prefix: str, d: dict, a: str, b: str, required: bool
 def _build(data: dict[str, Any], ctx: _Ctx, default_name: str,
            known_runways: Iterable[str] | None = None, source: str | None = None,
            overrides: tuple[str, ...] = ()) -> Scenario:
-    top = _check_table(ctx, "", {k: v for k, v in data.items() if k not in TABLE_SCHEMAS and k != "events"},
+    top = _check_table(ctx, "", {k: v for k, v in data.items() if k not in TABLE_SCHEMAS and k not in ARRAYS},
                        TOP_SCHEMA)
     if "initial" not in data:
         raise ctx.err("initial", "is required (a table: x_rwy_ft, y_rwy_ft, h_rwy_ft, psi_rwy_deg, "
@@ -547,6 +657,10 @@ def _build(data: dict[str, Any], ctx: _Ctx, default_name: str,
         if t0 is not None and t0 >= sim["t_max_s"]:
             raise ctx.err(f"{prefix}.t_start_s", f"= {_fmt(t0)} is out of range [0.0, sim.t_max_s = {sim['t_max_s']!r})")
 
+    sen = _check_table(ctx, "sensors", data.get("sensors", {}), SENSORS_SCHEMA)
+    sensors = SensorsSpec(sen["preset"], tuple((k, sen[k]) for k in SENSOR_KEYS if sen[k] is not None))
+    faults = _check_faults(ctx, data.get("faults", []), sim["t_max_s"])
+
     if top["name"] is not None:
         name = top["name"]
         problem = run_name_problem(name)
@@ -562,8 +676,35 @@ def _build(data: dict[str, Any], ctx: _Ctx, default_name: str,
         name=name,
         description=top["description"], verifies=top["verifies"], seed=top["seed"],
         initial=InitialState(**ini), runway=RunwaySpec(**rwy), sim=SimSpec(**sim), wind=wind,
-        events=tuple(events), vehicle=vehicle, aero=aero, source=ctx.label if source is None else source, overrides=overrides,
+        events=tuple(events), vehicle=vehicle, aero=aero, sensors=sensors, faults=faults, source=ctx.label if source is None else source, overrides=overrides,
     )
+
+
+def _check_faults(ctx: _Ctx, raw: Any, t_max_s: float) -> tuple[FaultSpec, ...]:
+    if not isinstance(raw, list):
+        raise ctx.err("faults", f"= {_fmt(raw)} has type {_tname(raw)}; expected an array of tables")
+    out = []
+    for i, f in enumerate(raw):
+        prefix = f"faults.{i}"
+        if not isinstance(f, dict):
+            raise ctx.err(prefix, f"= {_fmt(f)} has type {_tname(f)}; expected a table")
+        if "kind" not in f:
+            raise ctx.err(f"{prefix}.kind", f"is required ({_FAULT_KIND.allowed()})")
+        kind = _check_value(ctx, f"{prefix}.kind", _FAULT_KIND, f["kind"])
+        e = _check_table(ctx, prefix, f, FAULT_SCHEMAS[kind])
+        if e["surface"] == "all" and kind not in FAULT_ALL_KINDS:
+            raise ctx.err(f"{prefix}.surface", f'= "all" is not allowed for kind = "{kind}" (one of '
+                          f'{", ".join(SURFACE_ORDER)}; "all" only for {" and ".join(FAULT_ALL_KINDS)})')
+        if kind == "jam":
+            _exactly_one(ctx, prefix, e, "position_deg", "position_frac")
+            lo, hi = _SURFACE_LIMITS[e["surface"]]
+            if e["position_deg"] is not None and not lo <= e["position_deg"] <= hi:
+                raise ctx.err(f"{prefix}.position_deg", f"= {_fmt(e['position_deg'])} is out of range [{lo!r}, {hi!r}] "
+                              f"({e['surface']}'s limits)")
+        if e["t_s"] >= t_max_s:
+            raise ctx.err(f"{prefix}.t_s", f"= {_fmt(e['t_s'])} is out of range [0.0, sim.t_max_s = {t_max_s!r})")
+        out.append(FaultSpec(**e))
+    return tuple(out)
 
 
 # ============================================================================ run names
@@ -843,8 +984,9 @@ def apply_overrides(scenario: Scenario, assignments: Iterable[str], *,
         if not key or any(p == "" for p in parts):
             raise ScenarioError(f"{label}: {item!r} has an empty key")
         _assign(ctx, data, parts, value)
-    if data.get("events") == []:
-        data.pop("events")
+    for head in ARRAYS:
+        if data.get(head) == []:
+            data.pop(head)
     return _build(data, ctx, scenario.name, known_runways, source=scenario.source,
                   overrides=scenario.overrides + assignments)
 
@@ -856,19 +998,20 @@ def _assign(ctx: _Ctx, data: dict, parts: list[str], value: Any) -> None:
         if head not in TOP_SCHEMA or head == "base":
             allowed = [k for k in TOP_SCHEMA if k != "base"]
             raise ctx.err(key, f"is not a known key (allowed: {', '.join(allowed)}, or TABLE.KEY for "
-                          f"{', '.join(TABLE_SCHEMAS)}, events.N.KEY)")
+                          f"{', '.join(TABLE_SCHEMAS)}, events.N.KEY, faults.N.KEY)")
         data[head] = value
         return
-    if head == "events":
-        events = data.get("events", [])
+    if head in ARRAYS:
+        events = data.get(head, [])
+        noun = head[:-1]
         try:
             i = int(parts[1])
         except ValueError:
-            raise ctx.err(key, "needs an event index: events.N.KEY") from None
+            raise ctx.err(key, f"needs an {noun} index: {head}.N.KEY") from None
         if not 0 <= i < len(events) or len(parts) != 3:
-            raise ctx.err(key, f"does not exist (the scenario has {len(events)} event(s); use events.N.KEY)")
+            raise ctx.err(key, f"does not exist (the scenario has {len(events)} {noun}(s); use {head}.N.KEY)")
         ev = events[i]
-        schema = EVENT_SCHEMAS.get(ev.get("kind"), {})
+        schema = (EVENT_SCHEMAS if head == "events" else FAULT_SCHEMAS).get(ev.get("kind"), {})
         if parts[2] not in schema:
             raise ctx.err(key, f"is not a known key (allowed: {', '.join(schema)})")
         for cleared in _CLEARS.get(parts[2], ()):
@@ -876,7 +1019,7 @@ def _assign(ctx: _Ctx, data: dict, parts: list[str], value: Any) -> None:
         ev[parts[2]] = value
         return
     if head not in TABLE_SCHEMAS:
-        raise ctx.err(key, f"is not a known key (tables: {', '.join(TABLE_SCHEMAS)}, events)")
+        raise ctx.err(key, f"is not a known key (tables: {', '.join(TABLE_SCHEMAS)}, {', '.join(ARRAYS)})")
     schema = TABLE_SCHEMAS[head]
     table = data.setdefault(head, {})
     if head == "wind" and parts[1] == "shear":
@@ -917,4 +1060,8 @@ def schema_markdown() -> str:
     lines.append('| `events.N.kind` | one of "alpha_imposed", "cosine" | required | the event type |')
     add("events.N.", ALPHA_EVENT_SCHEMA, skip=("kind",), note="alpha_imposed: ")
     add("events.N.", COSINE_EVENT_SCHEMA, skip=("kind",), note="cosine: ")
+    lines.append(f"| `faults.N.kind` | {_FAULT_KIND.allowed()} | required | the actuator fault |")
+    add("faults.N.", FAULT_COMMON_SCHEMA, skip=("kind",))
+    for kind, schema in FAULT_SCHEMAS.items():
+        add("faults.N.", schema, skip=tuple(FAULT_COMMON_SCHEMA), note=f"{kind}: ")
     return "\n".join(lines) + "\n"

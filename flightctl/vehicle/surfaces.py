@@ -32,3 +32,8 @@ SURFACE_GROUPS = {
     "rudder": ("rudder",),
 }
 GROUP_OF_SURFACE = {s: g for g, members in SURFACE_GROUPS.items() for s in members}
+
+# The actuator fault modes of the aircraft definition, per surface (aircraft/hl20/README.md); the first
+# three leave the surface no longer controllable (a reconfiguring allocator holds it where it is).
+FAULT_KINDS = ("jam", "hardover", "float", "loss_of_effectiveness", "rate_limit")
+HELD_FAULT_KINDS = ("jam", "hardover", "float")

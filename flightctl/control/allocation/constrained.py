@@ -2,7 +2,9 @@
 
 Same interface as :class:`flightctl.control.allocation.mixer.NasaMixer` (``allocate(pitch_deg, roll_deg, yaw_deg,
 speedbrake_deg) -> AllocationResult``, ``reset()``, ``name``) plus ``set_condition(mach, alpha_deg,
-qbar_psf)`` (the loop calls it at the control rate) and ``set_dt(dt_s)`` (rate limits).
+qbar_psf)`` (the loop calls it at the control rate), ``set_dt(dt_s)`` (rate limits) and, for
+reconfiguration after a detected actuator fault, ``set_failure(index, kind, value)`` and
+``set_surface_positions(positions_deg)`` (below).
 
 Both allocators accept the same virtual commands. The requested (roll, pitch, yaw) virtual degrees -
 clamped to +/-30 deg like the mixer - are turned into the moment-coefficient demand they would produce
@@ -47,6 +49,17 @@ weighted least-squares compromise; ``residual_coeffs`` (dCl, dCm, dCn demanded m
 ``residual_rps2`` (the same in angular acceleration at the condition's qbar) say by how much, and
 ``sides`` the side of x0 each surface used (None with one_sided=False).
 
+Reconfiguration. ``set_failure(i, kind, value)`` tells the allocator that surface i (SURFACE_ORDER) has
+failed and how (``kind`` one of flightctl.vehicle.surfaces.FAULT_KINDS):
+  jam, hardover, float   the surface is no control any more: it is held at its measured position
+                         (``set_surface_positions``, given before each allocation; a hardover or a
+                         float still moves, toward its stop or 0 deg), i.e. its bounds are that
+                         position, so its moment Bs_i (x_i - x0_i) enters the balance and the other
+                         surfaces make up the rest (its command is that position);
+  loss_of_effectiveness  its column of Bs times ``value`` (the remaining fraction);
+  rate_limit             its rate bound ``value`` deg/s instead of 30.
+A surface without a failure is allocated exactly as before (the arithmetic is unchanged).
+
 Cost (CPython, random commands): about 0.1 ms per call with one pass, 0.3-0.4 ms with the one-sided passes.
 """
 
@@ -55,7 +68,7 @@ from __future__ import annotations
 import math
 
 from flightctl.control.allocation.mixer import VIRTUAL_LIMIT_DEG, AllocationResult, speedbrake_flaps
-from flightctl.vehicle.surfaces import LIMITS_DEG
+from flightctl.vehicle.surfaces import FAULT_KINDS, HELD_FAULT_KINDS, LIMITS_DEG
 from flightctl.control.effectiveness import EffectivenessModel
 
 W_M = 1000.0
@@ -108,6 +121,11 @@ class ConstrainedAllocator:
                     raise ValueError(f"reset: commands_deg[{i}] = {c} is out of range [{lo}, {hi}]")
             self._prev = [float(c) for c in commands_deg]
             self.result.commands_deg[:] = self._prev
+        self.held: set[int] = set()  # failed surfaces held at their measured positions
+        self.effectiveness = [1.0] * 7
+        self.rate_limits_dps = [self.rate_limit_dps] * 7
+        self.positions_deg = [0.0] * 7
+        self._scaled = False
         self.demand_coeffs = (0.0, 0.0, 0.0)
         self.achieved_coeffs = (0.0, 0.0, 0.0)
         self.residual_coeffs = (0.0, 0.0, 0.0)
@@ -122,6 +140,30 @@ class ConstrainedAllocator:
         self.mach = float(mach)
         self.alpha_deg = float(alpha_deg)
         self.qbar_psf = float(qbar_psf)
+
+    def set_failure(self, index: int, kind: str, value: float | None = None) -> None:
+        """Surface ``index`` (SURFACE_ORDER) has failed with ``kind`` (FAULT_KINDS): held at its
+        measured position (jam, hardover, float), its effectiveness times ``value``
+        (loss_of_effectiveness) or its rate limited to ``value`` deg/s (rate_limit)."""
+        if isinstance(index, bool) or index not in range(7):
+            raise ValueError(f"set_failure: index = {index!r} is out of range: 0..6 (SURFACE_ORDER)")
+        if kind not in FAULT_KINDS:
+            raise ValueError(f"set_failure: kind = {kind!r} is not one of {', '.join(FAULT_KINDS)}")
+        if kind in HELD_FAULT_KINDS:
+            self.held.add(index)
+        elif kind == "loss_of_effectiveness":
+            if value is None or not 0.0 <= value <= 1.0:
+                raise ValueError(f"set_failure: loss_of_effectiveness value = {value!r} is out of range [0, 1]")
+            self.effectiveness[index] = float(value)
+            self._scaled = True
+        else:
+            if value is None or not 0.0 < value <= self.rate_limit_dps:
+                raise ValueError(f"set_failure: rate_limit value = {value!r} is out of range (0, {self.rate_limit_dps}]")
+            self.rate_limits_dps[index] = float(value)
+
+    def set_surface_positions(self, positions_deg) -> None:
+        """The measured positions of the seven surfaces (deg, SURFACE_ORDER): where the held ones are."""
+        self.positions_deg[:] = positions_deg
 
     def set_dt(self, dt_s: float | None) -> None:
         """Allocation interval for the rate limits (None: no rate limit)."""
@@ -155,6 +197,9 @@ class ConstrainedAllocator:
         else:
             up, dn = m.surface_coeffs_sided(self.mach, self.alpha_deg, sb)
             bs = tuple(tuple(up[r][c] if sides[c] > 0 else dn[r][c] for c in range(7)) for r in range(3))
+        if self._scaled:  # a loss of effectiveness: that surface's column scaled
+            eff = self.effectiveness
+            bs = tuple(tuple(row[c] * eff[c] for c in range(7)) for row in bs)
         upper, lower = speedbrake_flaps(sb)
         x0 = (0.0, 0.0, upper, upper, lower, lower, 0.0)
         # Row weights: angular acceleration per unit qbar, over the largest row norm, times W_M.
@@ -179,10 +224,15 @@ class ConstrainedAllocator:
         lo_u, hi_u = [0.0] * 7, [0.0] * 7
         prev = self._prev if self.dt_s is not None else None
         step = self.rate_limit_dps * self.dt_s if prev is not None else 0.0
+        held, rates = self.held, self.rate_limits_dps
         for i, (lo, hi) in enumerate(LIMITS_DEG):
+            if i in held:  # a failed surface: where it is, whatever the cost
+                lo_u[i] = hi_u[i] = _clamp(self.positions_deg[i], lo, hi) - x0[i]
+                continue
             if prev is not None:
-                lo = max(lo, prev[i] - step)
-                hi = min(hi, prev[i] + step)
+                d = step if rates[i] == self.rate_limit_dps else rates[i] * self.dt_s
+                lo = max(lo, prev[i] - d)
+                hi = min(hi, prev[i] + d)
             lo_u[i] = lo - x0[i]
             hi_u[i] = hi - x0[i]
             if sides is not None:

@@ -32,7 +32,8 @@ class FlightContext:
     """The state one flight's parts share (one per flight; nothing global)."""
 
     __slots__ = ("sim", "scenario", "rate_hz", "dt_s", "k_last", "truth", "meas", "gcmd", "vcmd", "cmds",
-                 "events", "telemetry_stale", "alpha_active", "alpha_imposed_deg", "initial")
+                 "events", "telemetry_stale", "alpha_active", "alpha_imposed_deg", "initial", "send_cmds",
+                 "failures")
 
     def __init__(self, sim, scenario, truth, initial, k_last: int):
         self.sim = sim
@@ -46,6 +47,8 @@ class FlightContext:
         self.gcmd = None  # GuidanceCommand
         self.vcmd = None  # VirtualCommand
         self.cmds = None  # the seven surface commands, deg, in SURFACE_ORDER
+        self.send_cmds = sim.set_surface_commands  # how the allocator's commands reach JSBSim (or a delay line)
+        self.failures: list[tuple[int, str, float]] = []  # detected faults: (surface index, kind, value)
         self.events: list[dict] = []
         self.telemetry_stale = True  # the autopilot stepped since its internals were last recorded
         self.alpha_active = False  # the imposed angle of attack (the seed's gust) is on
