@@ -1007,7 +1007,7 @@ def _assign(ctx: _Ctx, data: dict, parts: list[str], value: Any) -> None:
         try:
             i = int(parts[1])
         except ValueError:
-            raise ctx.err(key, f"needs an {noun} index: {head}.N.KEY") from None
+            raise ctx.err(key, f"needs {'an' if noun[0] in 'aeiou' else 'a'} {noun} index: {head}.N.KEY") from None
         if not 0 <= i < len(events) or len(parts) != 3:
             raise ctx.err(key, f"does not exist (the scenario has {len(events)} {noun}(s); use {head}.N.KEY)")
         ev = events[i]
