@@ -94,7 +94,11 @@ def scatter_png(rows: Sequence[Mapping], scenario: str, colors: Mapping[str, str
     b.set_ylabel("sink rate, ft/s")
     a.set_title("where (box: 500-4,000 ft, |y| <= 30 ft)", fontsize=9)
     b.set_title("how hard and how fast (box: <= 5 ft/s, 170-215 KEAS)", fontsize=9)
-    a.legend(fontsize=7, loc="best")
+    if a.collections:
+        a.legend(fontsize=7, loc="best")
+    else:  # every flight of the scenario crashed or diverged before the runway
+        for ax in (a, b):
+            ax.text(0.5, 0.5, "no flight touched down", transform=ax.transAxes, ha="center", va="center")
     for ax in (a, b):
         ax.grid(alpha=0.3)
     fig.tight_layout()
