@@ -242,3 +242,82 @@ def test_the_report_shows_the_faults_time_and_kind(jam_runs):
     assert "| pid | 5.00 | fault | fault: left_lower_body_flap jammed at +10.0 deg |" in md
     plain = R.build_cases([fly(short(), PidAutopilot())])[0]
     assert R.table_faults(plain) is None and "Actuator faults" not in R.render_markdown([plain], "t")
+
+
+# ------------------------------------------------------------------ the fault campaign
+
+
+BODY_FLAPS = ("left_upper_body_flap", "right_upper_body_flap", "left_lower_body_flap", "right_lower_body_flap")
+
+
+def jam_campaign(**kw):
+    from flightctl.analysis.campaign import build_campaign
+
+    spec = {"name": "jam", "scenarios": ["jam-lower-body-flap"], "controllers": ["pid"], "flights": 40, "seed": 7,
+            "dispersions": {"faults.0.surface": {"dist": "choice", "values": list(BODY_FLAPS)},
+                            "faults.0.position_frac": {"dist": "uniform", "low": 0.0, "high": 1.0},
+                            "faults.0.t_s": {"dist": "uniform", "low": 0.0, "high": 300.0}}}
+    spec.update(kw)
+    return build_campaign(spec, "campaigns/jam.toml", preflight=False)
+
+
+def test_a_campaign_disperses_which_surface_jams_where_in_its_travel_and_when():
+    """The jammed surface and its position are drawn together: each flight's jam lies in its own
+    flap's travel (upper -60..0 deg, lower 0..60 deg), at lo + frac (hi - lo)."""
+    from flightctl.vehicle.surfaces import LIMITS_DEG, SURFACE_ORDER
+
+    c = jam_campaign(allocator="constrained")
+    seen = set()
+    for i in range(c.flights):
+        task, d = c.task("jam-lower-body-flap", "pid", i), c.draws(i)
+        (f,) = task.scenario.faults
+        lo, hi = LIMITS_DEG[SURFACE_ORDER.index(d["faults.0.surface"])]
+        assert (f.surface, f.t_s, f.position_deg, f.detect_delay_s) == (d["faults.0.surface"], d["faults.0.t_s"], None, 0.5)
+        assert f.value() == lo + d["faults.0.position_frac"] * (hi - lo) and lo <= f.value() <= hi
+        assert task.allocator == "constrained"
+        seen.add(f.surface)
+    assert seen == set(BODY_FLAPS)
+    # the surface alone cannot be dispersed: the scenario's +10 deg is outside an upper flap's travel
+    from flightctl.analysis.campaign import CampaignError
+
+    with pytest.raises(CampaignError) as e:
+        jam_campaign(dispersions={"faults.0.surface": {"dist": "choice", "values": list(BODY_FLAPS)}})
+    msg = str(e.value)
+    assert "\n" not in msg and msg.startswith("campaigns/jam.toml: dispersions.faults.0.surface") and \
+        "faults.0.position_deg = 10.0 is out of range [-60.0, 0.0] (left_upper_body_flap's limits)" in msg, msg
+
+
+def test_a_campaign_flies_its_allocator_and_refuses_an_unknown_one():
+    import dataclasses
+
+    from flightctl.analysis.campaign import CampaignError, fly_task, outcome
+    from flightctl.analysis.metrics import attach_metrics
+
+    plain, constrained = jam_campaign(), jam_campaign(allocator="constrained")
+    assert plain.allocator == "nasa" and plain.fingerprint() == jam_campaign(allocator="nasa").fingerprint()
+    assert constrained.fingerprint() != plain.fingerprint()
+    with pytest.raises(CampaignError, match=r"^campaigns/jam.toml: allocator = 'lsq' is not one of nasa, constrained$"):
+        jam_campaign(allocator="lsq")
+    rows = {}
+    for c in (plain, constrained):
+        task = c.task("jam-lower-body-flap", "pid", 0)
+        task = dataclasses.replace(task, scenario=apply_overrides(task.scenario, ["sim.t_max_s=8.0", *JAM]))
+        row = fly_task(task)
+        direct = outcome(attach_metrics(fly(task.scenario, PidAutopilot(), config=FlightConfig(allocator=c.allocator))))
+        assert {k: row[k] for k in direct if k not in ("wall_time_s", "host")} == \
+            {k: v for k, v in direct.items() if k not in ("wall_time_s", "host")}
+        rows[c.allocator] = row
+    assert rows["nasa"]["rms_nz_g"] != rows["constrained"]["rms_nz_g"]  # the allocator was flown
+
+
+def test_the_shipped_fault_campaigns_fly_the_same_jams_with_and_without_detection():
+    import dataclasses
+
+    from flightctl.analysis.campaign import load_campaign
+
+    det, undet = load_campaign("body-flap-jam"), load_campaign("body-flap-jam-undetected")
+    assert det.allocator == undet.allocator == "constrained" and det.controllers == undet.controllers == ("smc", "pid")
+    for i in range(det.flights):
+        a, b = det.task("jam-lower-body-flap", "smc", i).scenario, undet.task("jam-lower-body-flap", "smc", i).scenario
+        assert a.faults[0].detect_delay_s == 0.5 and b.faults[0].detect_delay_s > b.sim.t_max_s  # never detected
+        assert a.seed == b.seed and a.faults[0] == dataclasses.replace(b.faults[0], detect_delay_s=0.5)

@@ -4,7 +4,8 @@
 
 A campaign file (``campaigns/*.toml``, :func:`load_campaign`) names scenarios, controllers, the
 number of flights per (scenario, controller), a campaign seed and a ``[dispersions]`` table that
-maps any scenario key to a distribution::
+maps any scenario key to a distribution (and, optionally, ``allocator = "constrained"``: the control
+allocator every flight flies, default NASA's mixer)::
 
     "initial.h_rwy_ft" = { dist = "normal", mean = 85000.0, sigma = 1000.0, low = 82000.0, high = 88000.0 }
     "wind.steady_kt"   = { dist = "uniform", low = 0.0, high = 15.0 }
@@ -135,13 +136,14 @@ def toml_literal(value: Any) -> str:
 @dataclass(frozen=True)
 class FlightTask:
     """What a worker needs to fly one flight: the resolved scenario (dispersions applied), the
-    controller's name, and the row's identity."""
+    controller's and allocator's names, and the row's identity."""
 
     campaign: str
     scenario: Any  # flightctl.flight.scenario.Scenario
     controller: str
     index: int
     draws: tuple[tuple[str, Any], ...]
+    allocator: str = "nasa"  # flightctl.control.allocation.ALLOCATORS
 
 
 @dataclass(frozen=True)
@@ -155,6 +157,7 @@ class Campaign:
     description: str = ""
     source: str = ""  # the file it came from (messages)
     text: str = field(default="", compare=False)  # the file's text (kept beside the outcomes)
+    allocator: str = "nasa"  # the control allocator of every flight (flightctl.control.allocation.ALLOCATORS)
 
     def draws(self, index: int) -> dict[str, Any]:
         """Flight ``index``'s sampled values, key -> value, in the file's order."""
@@ -179,16 +182,19 @@ class Campaign:
         sc = next(s for s in self.scenarios if s.name == scenario_name)
         draws = self.draws(index)
         flown = apply_overrides(sc, [f"{k}={toml_literal(v)}" for k, v in draws.items()], known_runways=RUNWAYS)
-        return FlightTask(self.name, flown, controller, index, tuple(draws.items()))
+        return FlightTask(self.name, flown, controller, index, tuple(draws.items()), self.allocator)
 
     def fingerprint(self) -> str:
         """What makes two runs the same campaign: name, resolved scenarios, controllers, seed and
-        dispersions (not ``flights``: growing it continues the campaign)."""
+        dispersions, and the allocator when it is not the default (not ``flights``: growing it
+        continues the campaign)."""
         import hashlib
 
         spec = {"name": self.name, "scenarios": [s.to_dict() for s in self.scenarios],
                 "controllers": list(self.controllers), "seed": self.seed,
                 "dispersions": {d.key: d.to_dict() for d in self.dispersions}}
+        if self.allocator != "nasa":  # a campaign of NASA's mixer keeps the fingerprint it had before the key existed
+            spec["allocator"] = self.allocator
         return hashlib.sha256(json.dumps(spec, sort_keys=True, default=str).encode()).hexdigest()
 
 
@@ -276,10 +282,11 @@ def build_campaign(data: dict, label: str, base_dir: Path | None = None, default
     (:func:`flightctl.flight.initial.preflight`)."""
     from flightctl.analysis.compare import parse_controllers
     from flightctl.control import make_autopilot
+    from flightctl.control.allocation import ALLOCATORS
     from flightctl.core.runway import RUNWAYS
     from flightctl.flight.scenario import ScenarioError, apply_overrides, load_scenario, scenario_path
 
-    allowed = ("name", "description", "scenarios", "controllers", "flights", "seed", "dispersions")
+    allowed = ("name", "description", "scenarios", "controllers", "flights", "seed", "allocator", "dispersions")
     for k in data:
         if k not in allowed:
             raise CampaignError(f"{label}: {k} is not a known key (allowed: {', '.join(allowed)})")
@@ -297,6 +304,9 @@ def build_campaign(data: dict, label: str, base_dir: Path | None = None, default
         raise CampaignError(f"{label}: flights = {flights!r} is out of range: an integer in [1, {MAX_FLIGHTS}]")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= 2**63 - 1:
         raise CampaignError(f"{label}: seed = {seed!r} is out of range: an integer in [0, 2**63 - 1]")
+    allocator = data.get("allocator", "nasa")
+    if allocator not in ALLOCATORS:
+        raise CampaignError(f"{label}: allocator = {allocator!r} is not one of {', '.join(ALLOCATORS)}")
     names = data["scenarios"]
     if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
         raise CampaignError(f"{label}: scenarios must be a non-empty array of scenario names or files")
@@ -332,15 +342,23 @@ def build_campaign(data: dict, label: str, base_dir: Path | None = None, default
         raise CampaignError(f"{label}: dispersions must be a table of KEY = {{ dist = ... }}")
     disps = tuple(_dispersion(label, k, v) for k, v in _flatten(disp_raw))
     for d in disps:
+        # a value that fits only with another dispersed key (a fault's surface and its position in
+        # that surface's travel) is checked again on top of flight 0's draws of the other keys
+        others = [f"{o.key}={toml_literal(o.draw(seed, 0))}" for o in disps if o.key != d.key]
         for sc in scs:
             for v in _probe_values(d):
+                probe = f"{d.key}={toml_literal(v)}"
                 try:
-                    apply_overrides(sc, [f"{d.key}={toml_literal(v)}"], known_runways=RUNWAYS)
+                    apply_overrides(sc, [probe], known_runways=RUNWAYS)
                 except ScenarioError as exc:
-                    detail = str(exc).split(" --set: ", 1)[-1]
-                    raise CampaignError(f"{label}: dispersions.{d.key} ({d.describe()}) in scenario {sc.name}: {detail}") from None
+                    try:
+                        apply_overrides(sc, [*others, probe], known_runways=RUNWAYS)
+                    except ScenarioError:
+                        detail = str(exc).split(" --set: ", 1)[-1]
+                        raise CampaignError(f"{label}: dispersions.{d.key} ({d.describe()}) in scenario {sc.name}: "
+                                            f"{detail}") from None
     return Campaign(name=name, scenarios=tuple(scs), controllers=tuple(controllers), flights=flights, seed=seed,
-                    dispersions=disps, description=desc, source=label, text=text)
+                    dispersions=disps, description=desc, source=label, text=text, allocator=allocator)
 
 
 def load_campaign(path: str | os.PathLike) -> Campaign:
@@ -436,9 +454,10 @@ def fly_task(task: FlightTask) -> dict[str, Any]:
     (the runner retries it, then records an ``error`` row)."""
     from flightctl.analysis.metrics import attach_metrics
     from flightctl.control import make_autopilot
-    from flightctl.flight.loop import fly
+    from flightctl.flight.loop import FlightConfig, fly
 
-    result = attach_metrics(fly(task.scenario, make_autopilot(task.controller)))
+    result = attach_metrics(fly(task.scenario, make_autopilot(task.controller),
+                                config=FlightConfig(allocator=task.allocator)))
     return _identity(task) | outcome(result)
 
 
@@ -570,7 +589,7 @@ def prepare_dir(campaign: Campaign, out_dir: str | os.PathLike, resume_only: boo
     clean_stale_temporaries(d / OUTCOMES_DIR)  # batches of a writer killed while writing them
     info = {"name": campaign.name, "source": campaign.source, "fingerprint": fp, "flights": campaign.flights,
             "scenarios": [s.name for s in campaign.scenarios], "controllers": list(campaign.controllers),
-            "seed": campaign.seed, "dispersions": {x.key: x.to_dict() for x in campaign.dispersions}}
+            "seed": campaign.seed, "allocator": campaign.allocator, "dispersions": {x.key: x.to_dict() for x in campaign.dispersions}}
     _atomic_write(meta, lambda p: Path(p).write_text(json.dumps(info, indent=2) + "\n"))
     if campaign.text:
         _atomic_write(d / CAMPAIGN_TOML, lambda p: Path(p).write_text(campaign.text))

@@ -174,7 +174,7 @@ def summarise_outcomes(table, meta: dict | None = None) -> dict[str, Any]:
     return {"campaign": rows["campaign"][0] if rows["campaign"] else meta.get("name"),
             "flights": len(keys),
             "planned_flights": planned * len(order) if planned else None,
-            "inputs": inputs, "dispersions": meta.get("dispersions", {}),
+            "allocator": meta.get("allocator", "nasa"), "inputs": inputs, "dispersions": meta.get("dispersions", {}),
             "versions": sorted({f"flightctl {v}" for v in rows["flightctl_version"] if v}),
             "groups": groups}
 
@@ -286,7 +286,8 @@ def render_html(summary: dict, figures: list[tuple[str, str, bytes]]) -> str:
     out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{e(title)}</title><style>{CSS}</style></head><body>",
            f"<h1>{e(title)}</h1>",
            f"<p class='headline'>{summary['flights']} flights"
-           f"{'' if not planned else f' of {planned} planned'}; {', '.join(e(v) for v in summary['versions'])}. "
+           f"{'' if not planned else f' of {planned} planned'}, allocator {e(summary.get('allocator', 'nasa'))}; "
+           f"{', '.join(e(v) for v in summary['versions'])}. "
            "A flight passes when it lands inside every touchdown limit; an error counts as a flight that did not pass.</p>"]
     head = ["scenario", "controller", "flights", "inside every limit", "rate", "Wilson 95 %", "statuses",
             "no touchdown", "limit failures (touched down)"]
