@@ -48,32 +48,50 @@ def samples(values: dict, n: int, seed: int = 7, every: int = 2) -> tuple[list[V
 
 
 N = 20000
-CHANNELS = [  # (sigma key, bias key, measured minus true -> error in the sigma's unit, bias name)
-    ("gyro_noise_dps", "gyro_bias_dps", lambda o, s: (o.q_rps - s.q_rps) * 180.0 / math.pi, "gyro_q_dps"),
-    ("accel_noise_g", "accel_bias_g", lambda o, s: o.nz_g - s.nz_g, "accel_nz_g"),
-    ("alpha_noise_deg", "alpha_bias_deg", lambda o, s: o.alpha_deg - s.alpha_deg, "alpha_deg"),
-    ("beta_noise_deg", "beta_bias_deg", lambda o, s: o.beta_deg - s.beta_deg, "beta_deg"),
-    ("airspeed_noise_pct", "airspeed_bias_pct", lambda o, s: 100.0 * (o.keas_kt / s.keas_kt - 1.0), "airspeed_frac"),
-    ("mach_noise", "mach_bias", lambda o, s: o.mach - s.mach, "mach"),
-    ("attitude_noise_deg", "attitude_bias_deg", lambda o, s: o.theta_deg - s.theta_deg, "theta_deg"),
-    ("nav_height_noise_ft", "nav_height_bias_ft", lambda o, s: o.h_rwy_ft - s.h_rwy_ft, "h_ft"),
-    ("nav_velocity_noise_fps", "nav_velocity_bias_fps", lambda o, s: o.vx_rwy_fps - s.vx_rwy_fps, "vx_fps"),
+DEG = 180.0 / math.pi
+CHANNELS = [  # (sigma key, bias key, per axis: measured minus true -> error in the sigma's unit, and its bias's name)
+    ("gyro_noise_dps", "gyro_bias_dps", ((lambda o, s: (o.p_rps - s.p_rps) * DEG, "gyro_p_dps"),
+                                         (lambda o, s: (o.q_rps - s.q_rps) * DEG, "gyro_q_dps"),
+                                         (lambda o, s: (o.r_rps - s.r_rps) * DEG, "gyro_r_dps"))),
+    ("accel_noise_g", "accel_bias_g", ((lambda o, s: o.nz_g - s.nz_g, "accel_nz_g"),
+                                       (lambda o, s: o.ny_g - s.ny_g, "accel_ny_g"))),
+    ("alpha_noise_deg", "alpha_bias_deg", ((lambda o, s: o.alpha_deg - s.alpha_deg, "alpha_deg"),)),
+    ("beta_noise_deg", "beta_bias_deg", ((lambda o, s: o.beta_deg - s.beta_deg, "beta_deg"),)),
+    ("airspeed_noise_pct", "airspeed_bias_pct", ((lambda o, s: 100.0 * (o.keas_kt / s.keas_kt - 1.0), "airspeed_frac"),)),
+    ("mach_noise", "mach_bias", ((lambda o, s: o.mach - s.mach, "mach"),)),
+    ("attitude_noise_deg", "attitude_bias_deg", ((lambda o, s: o.phi_deg - s.phi_deg, "phi_deg"),
+                                                 (lambda o, s: o.theta_deg - s.theta_deg, "theta_deg"),
+                                                 (lambda o, s: o.psi_deg - s.psi_deg, "psi_deg"))),
+    ("nav_position_noise_ft", "nav_position_bias_ft", ((lambda o, s: o.x_rwy_ft - s.x_rwy_ft, "x_ft"),
+                                                       (lambda o, s: o.y_rwy_ft - s.y_rwy_ft, "y_ft"))),
+    ("nav_height_noise_ft", "nav_height_bias_ft", ((lambda o, s: o.h_rwy_ft - s.h_rwy_ft, "h_ft"),)),
+    ("nav_velocity_noise_fps", "nav_velocity_bias_fps", ((lambda o, s: o.vx_rwy_fps - s.vx_rwy_fps, "vx_fps"),
+                                                         (lambda o, s: o.vy_rwy_fps - s.vy_rwy_fps, "vy_fps"),
+                                                         (lambda o, s: o.hdot_fps - s.hdot_fps, "hdot_fps"))),
 ]
 
 
-@pytest.mark.parametrize("noise_key,bias_key,error,bias_name", CHANNELS, ids=[c[0] for c in CHANNELS])
-def test_noise_has_the_specified_mean_and_standard_deviation(noise_key, bias_key, error, bias_name):
+@pytest.mark.parametrize("noise_key,bias_key,axes", CHANNELS, ids=[c[0] for c in CHANNELS])
+def test_noise_has_the_specified_mean_and_standard_deviation(noise_key, bias_key, axes):
     sigma, bias_sigma = 0.3, 0.5
     got, m = samples({noise_key: sigma, bias_key: bias_sigma}, N)
     s = truth()
-    e = np.array([error(o, s) for o in got])
-    bias = m.biases[bias_name] * (100.0 if bias_name == "airspeed_frac" else 1.0)
-    assert bias != 0.0
-    assert abs(e.mean() - bias) < 4.0 * sigma / math.sqrt(N)
-    assert abs(e.std(ddof=1) / sigma - 1.0) < 4.0 / math.sqrt(2.0 * (N - 1))
-    # successive samples are independent (lag-1 autocorrelation ~ N(0, 1/n))
-    d = e - e.mean()
-    assert abs(np.dot(d[1:], d[:-1]) / np.dot(d, d)) < 4.0 / math.sqrt(N)
+    centred = []
+    for error, bias_name in axes:
+        e = np.array([error(o, s) for o in got])
+        bias = m.biases[bias_name] * (100.0 if bias_name == "airspeed_frac" else 1.0)
+        assert bias != 0.0
+        assert abs(e.mean() - bias) < 4.0 * sigma / math.sqrt(N), bias_name
+        assert abs(e.std(ddof=1) / sigma - 1.0) < 4.0 / math.sqrt(2.0 * (N - 1)), bias_name
+        # successive samples are independent (lag-1 autocorrelation ~ N(0, 1/n))
+        d = e - e.mean()
+        assert abs(np.dot(d[1:], d[:-1]) / np.dot(d, d)) < 4.0 / math.sqrt(N), bias_name
+        centred.append(d)
+    for i in range(len(centred)):  # and so are the axes of one sensor (correlation ~ N(0, 1/n))
+        for j in range(i):
+            a, b = centred[i], centred[j]
+            assert abs(np.dot(a, b) / math.sqrt(np.dot(a, a) * np.dot(b, b))) < 4.0 / math.sqrt(N), (i, j)
+    assert len({m.biases[name] for _, name in axes}) == len(axes)  # each axis its own turn-on bias
 
 
 def test_qbar_carries_twice_the_relative_airspeed_error_and_tas_the_same():
