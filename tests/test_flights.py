@@ -28,9 +28,11 @@ def _sc(name, *sets):
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_every_shipped_scenario_flies_with_floating_point_errors_raised(name, controller):
     # shortened to 4 s; a timed event is moved to 3.9 s so that it starts inside the short flight
-    # (the seed's 25 deg imposed at Mach 2.2 pitches the HL-20 past -15 deg of alpha within 1 s)
+    # (the seed's 25 deg imposed at Mach 2.2 pitches the HL-20 past -15 deg of alpha within 1 s),
+    # and so is a later actuator fault (it must occur before sim.t_max_s)
     sets = [f"events.{i}.t_start_s=3.9" for i, ev in enumerate(load_scenario(name).events)
             if getattr(ev, "t_start_s", None) is not None]
+    sets += [f"faults.{i}.t_s=3.9" for i, f in enumerate(load_scenario(name).faults) if f.t_s > 3.9]
     with np.errstate(all="raise"):
         r = fly(_sc(name, *sets, "sim.t_max_s=4.0"), AUTOPILOTS[controller]())
     assert r.status == "timeout", (name, controller, r.summary["reason"])
