@@ -923,8 +923,9 @@ def write_report(runs: Iterable[RunResult], out_dir: str | os.PathLike, *, title
                     d.rmdir()
                 except OSError:
                     break
+    outcome_figures = [out / "figures" / f"outcomes-{_slug(sc)}.png" for sc in (extras.scatter if extras else {})]
     return ReportPaths(out, out / "report.html", out / "report.md", out / "metrics.csv", out / "metrics.json",
-                       [out / "figures" / f.filename for c in cases for f in c.figures])
+                       outcome_figures + [out / "figures" / f.filename for c in cases for f in c.figures])
 
 
 def report_from_dirs(run_dirs: Sequence[str | os.PathLike], out_dir: str | os.PathLike, **kw) -> ReportPaths:
