@@ -274,8 +274,7 @@ def build_campaign(data: dict, label: str, base_dir: Path | None = None, default
     messages; scenario paths are relative to ``base_dir``). ``preflight``: also set up each
     scenario's initial condition in JSBSim and refuse an impossible one
     (:func:`flightctl.flight.initial.preflight`)."""
-    from flightctl.analysis.compare import parse_controllers
-    from flightctl.control import make_autopilot
+    from flightctl.control import make_autopilot, parse_controllers
     from flightctl.core.runway import RUNWAYS
     from flightctl.flight.scenario import ScenarioError, apply_overrides, load_scenario, scenario_path
 

@@ -26,10 +26,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
+from flightctl.control import DEFAULT_CONTROLLERS
 from flightctl.flight.scenario import load_scenarios as load_matrix_scenarios
 
 DEFAULT_SCENARIOS = ("nominal", "seed-gust")
-DEFAULT_CONTROLLERS = ("smc", "pid")
 
 
 @dataclass
@@ -42,18 +42,6 @@ class MatrixResult:
     @property
     def all_landed(self) -> bool:
         return not self.errors and all(s == "landed" for s in self.statuses.values())
-
-
-def parse_controllers(text: str | Sequence[str] | None) -> list[str]:
-    if text is None:
-        return list(DEFAULT_CONTROLLERS)
-    items = text.split(",") if isinstance(text, str) else list(text)
-    names = [s.strip() for s in items if s.strip()]
-    if not names:
-        raise ValueError(f"--controllers = {text!r}: give one or more of smc, pid (comma separated)")
-    if len(set(names)) != len(names):
-        raise ValueError(f"--controllers = {text!r}: a controller is listed twice")
-    return names
 
 
 def reusable_run(run_dir: str | os.PathLike, scenario, controller: str):

@@ -217,7 +217,8 @@ def cmd_fly(args) -> int:
 
 # ----------------------------------------------------------------------------- compare, report, sweep
 def cmd_compare(args) -> int:
-    from flightctl.analysis.compare import DEFAULT_SCENARIOS, compare, parse_controllers
+    from flightctl.analysis.compare import DEFAULT_SCENARIOS, compare
+    from flightctl.control import parse_controllers
     from flightctl.flight.results import RunResult
     from flightctl.flight.scenario import ScenarioError
 
@@ -273,7 +274,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from flightctl.analysis.compare import DEFAULT_CONTROLLERS, parse_controllers
+    from flightctl.control import DEFAULT_CONTROLLERS, parse_controllers
     from flightctl.analysis.sweep import format_summary, parse_seeds, run_sweep
 
     try:
@@ -303,7 +304,7 @@ def _pick(text: str | None, available: dict, what: str) -> list:
 
 def cmd_maneuvers(args) -> int:
     from flightctl.analysis import maneuvers as M
-    from flightctl.analysis.compare import parse_controllers
+    from flightctl.control import parse_controllers
     from flightctl.control import make_autopilot
     from flightctl.flight.results import write_text_atomic
 

@@ -14,7 +14,7 @@ builds an autopilot by name; only the autopilot differs between the runs of a co
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, Sequence
 
 from flightctl.control.base import Autopilot
 
@@ -37,6 +37,8 @@ AUTOPILOTS: dict[str, tuple[Callable[[], Autopilot], str]] = {
 }
 """name -> (factory, one-line description); the order is the default order of a comparison."""
 
+DEFAULT_CONTROLLERS = tuple(AUTOPILOTS)
+
 
 def autopilot_names() -> tuple[str, ...]:
     return tuple(AUTOPILOTS)
@@ -48,3 +50,15 @@ def make_autopilot(name: str) -> Autopilot:
     if entry is None:
         raise ValueError(f"controller = {name!r} is not known; allowed: {', '.join(AUTOPILOTS)}")
     return entry[0]()
+
+
+def parse_controllers(text: str | Sequence[str] | None) -> list[str]:
+    if text is None:
+        return list(DEFAULT_CONTROLLERS)
+    items = text.split(",") if isinstance(text, str) else list(text)
+    names = [s.strip() for s in items if s.strip()]
+    if not names:
+        raise ValueError(f"--controllers = {text!r}: give one or more of smc, pid (comma separated)")
+    if len(set(names)) != len(names):
+        raise ValueError(f"--controllers = {text!r}: a controller is listed twice")
+    return names
