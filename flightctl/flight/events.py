@@ -113,7 +113,7 @@ class EventMonitor:
                 self.status = LANDED
                 return LANDED
             if st.gear_pos_norm < 0.99 and st.h_rwy_ft < GROUND_PROXIMITY_FT:
-                return self._end(CRASHED, "on the runway with the gear not down", st.t_s)
+                return self._end(CRASHED, f"ground contact with the gear not down, x {st.x_rwy_ft:.0f} ft from the threshold", st.t_s)
             # in the envelope (the state is finite here, so one comparison chain decides)
             rm = lim.rate_max_rps
             if (lim.alpha_min_deg <= st.alpha_deg <= lim.alpha_max_deg and abs(st.beta_deg) <= lim.beta_max_deg
