@@ -1,6 +1,7 @@
 """Outcomes over turbulence seeds for the comparison report: per scenario and controller the share of
-flights inside every touchdown limit with its Wilson 95 % interval, the limits that failed, the
-medians of the touchdown conditions, and the touchdown scatter against the limit box.
+flights inside every touchdown limit with its Wilson 95 % interval, how the flights that did not land
+ended, the limits the landed ones missed, the medians of the touchdown conditions, and the touchdown
+scatter against the limit box.
 
 It reads the rows of a sweep (flightctl.analysis.sweep.run_sweep: one per flight) and draws with
 matplotlib (Agg), like the rest of the report; it never flies."""
@@ -30,12 +31,14 @@ def outcome_rows(rows: Sequence[Mapping], controllers: Sequence[str]) -> list[di
                 continue
             k = sum(bool(r["all_limits_pass"]) for r in rs)
             lo, hi = wilson_interval(k, len(rs))
-            fails: dict[str, int] = {}
+            fails: dict[str, int] = {}  # limits missed by the flights that landed
+            statuses: dict[str, int] = {}  # how the others ended (they miss every limit)
             for r in rs:
+                if r["status"] != "landed":
+                    statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+                    continue
                 for f in r.get("failed_limits", []):
                     fails[f] = fails.get(f, 0) + 1
-                if r["status"] != "landed":
-                    fails[r["status"]] = fails.get(r["status"], 0) + 1
 
             def med(key):
                 v = [r[key] for r in rs if r.get(key) is not None]
@@ -43,20 +46,22 @@ def outcome_rows(rows: Sequence[Mapping], controllers: Sequence[str]) -> list[di
 
             out.append({"scenario": sc, "controller": ctl, "flights": len(rs), "inside": k, "rate": k / len(rs),
                         "wilson95_low": lo, "wilson95_high": hi, "failures": dict(sorted(fails.items())),
+                        "statuses": dict(sorted(statuses.items())),
                         "seeds": sorted(r["seed"] for r in rs),
                         **{f"median_{key}": med(key) for key in ("sink_rate_fps", "keas_kt", "x_rwy_ft", "theta_deg")}})
     return out
 
 
 def table(summary: Sequence[Mapping]) -> tuple[list[str], list[list[str]]]:
-    head = ["scenario", "controller", "inside every limit", "Wilson 95 %", "failures", "median sink ft/s",
-            "median KEAS", "median x ft", "median theta deg"]
+    head = ["scenario", "controller", "inside every limit", "Wilson 95 %", "not landed", "limits missed (landed)",
+            "median sink ft/s", "median KEAS", "median x ft", "median theta deg"]
 
     def f(v, nd):
         return "-" if v is None else f"{v:.{nd}f}"
 
     rows = [[s["scenario"], s["controller"], f"{s['inside']}/{s['flights']} ({100 * s['rate']:.0f} %)",
              f"{100 * s['wilson95_low']:.0f}-{100 * s['wilson95_high']:.0f} %",
+             ", ".join(f"{k} {n}" for k, n in s["statuses"].items()) or "-",
              ", ".join(f"{k} {n}" for k, n in s["failures"].items()) or "-",
              f(s["median_sink_rate_fps"], 2), f(s["median_keas_kt"], 1), f(s["median_x_rwy_ft"], 0),
              f(s["median_theta_deg"], 1)] for s in summary]
