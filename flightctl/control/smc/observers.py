@@ -62,6 +62,27 @@ def _sign(x: float) -> float:
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
+def _implicit_substep(x_j: float, z: float, eta: float, known: float, h: float, l0: float,
+                      l1: float) -> tuple[float, float, float, float]:
+    """One implicit sub-step of the super-twisting observer: s_{j+1} = s_tilde - h*(l0*|s|^.5*sgn(s)
+    + h*l1*Sgn(s)), solved exactly; returns the new (z, eta, s, omega)."""
+    s_t = x_j + z - h * (known + eta)
+    a = abs(s_t)
+    h2l1 = h * h * l1
+    if a <= h2l1:
+        eta += s_t / h  # = h*l1*(s_t/(h^2*l1)), Sgn value inside [-1, 1]
+        s = 0.0
+        omega = eta
+    else:
+        sg = 1.0 if s_t > 0.0 else -1.0
+        hl0 = h * l0
+        w = 0.5 * (-hl0 + math.sqrt(hl0 * hl0 + 4.0 * (a - h2l1)))
+        s = sg * w * w
+        eta += h * l1 * sg
+        omega = l0 * w * sg + eta
+    return z + h * (-known - omega), eta, s, omega
+
+
 def super_twisting_gains(L: float) -> tuple[float, float]:
     """Seed gains for the super-twisting injection, text after eq. 8.31 / 8.54.
 
@@ -147,26 +168,9 @@ class SuperTwistingSMDO:
 
     def _step_implicit(self, x_j: float, known: float, h: float) -> float:
         """One implicit sub-step over the whole interval (substeps == 1): the loop of :meth:`step`
-        for n = 1, operation for operation."""
-        l1 = self.lambda1
-        eta = self.eta
-        z = self.z
-        h2l1 = h * h * l1
-        s_t = x_j + z - h * (known + eta)
-        a = abs(s_t)
-        if a <= h2l1:
-            eta += s_t / h
-            s = 0.0
-            omega = eta
-        else:
-            l0 = self.lambda0
-            sg = 1.0 if s_t > 0.0 else -1.0
-            hl0 = h * l0
-            w = 0.5 * (-hl0 + math.sqrt(hl0 * hl0 + 4.0 * (a - h2l1)))
-            s = sg * w * w
-            eta += h * l1 * sg
-            omega = l0 * w * sg + eta
-        self.z = z + h * (-known - omega)
+        for n = 1."""
+        z, eta, s, omega = _implicit_substep(x_j, self.z, self.eta, known, h, self.lambda0, self.lambda1)
+        self.z = z
         self.eta = eta
         self.s = s
         self.omega = omega
@@ -201,25 +205,10 @@ class SuperTwistingSMDO:
         x0 = self.x_prev
         dx = x_meas - x0
         implicit = self.method == "implicit"
-        h2l1 = h * h * l1
         for j in range(1, n + 1):
             x_j = x_meas if j == n else x0 + dx * (j / n)
             if implicit:
-                # s_{j+1} = s_tilde - h*(l0*|s|^.5*sgn(s) + h*l1*Sgn(s)), solved exactly
-                s_t = x_j + z - h * (known + eta)
-                a = abs(s_t)
-                if a <= h2l1:
-                    eta += s_t / h  # = h*l1*(s_t/(h^2*l1)), Sgn value inside [-1, 1]
-                    s = 0.0
-                    omega = eta
-                else:
-                    sg = 1.0 if s_t > 0.0 else -1.0
-                    hl0 = h * l0
-                    w = 0.5 * (-hl0 + math.sqrt(hl0 * hl0 + 4.0 * (a - h2l1)))
-                    s = sg * w * w
-                    eta += h * l1 * sg
-                    omega = l0 * w * sg + eta
-                z += h * (-known - omega)
+                z, eta, s, omega = _implicit_substep(x_j, z, eta, known, h, l0, l1)
             else:
                 sg = _sign(s)
                 z += h * (-known - omega)
