@@ -19,19 +19,8 @@ from flightctl.analysis.campaign import (CampaignError, build_campaign, fly_task
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# 10,000 ft on the outer glideslope, 35,000 ft out: a landing in ~90 s of flight (about a second here)
-SHORT_SCENARIO = """base = "nominal"
-name = "short"
-description = "10,000 ft on the outer glideslope, 35,000 ft from the threshold"
-verifies = "a short landing for the campaign tests"
-[initial]
-x_rwy_ft = -35000.0
-y_rwy_ft = 0.0
-h_rwy_ft = 10000.0
-psi_rwy_deg = 0.0
-keas_kt = 300.0
-gamma_deg = -18.0
-"""
+# the shipped `approach` scenario (10,000 ft on the outer glideslope): a landing in ~80 s of flight
+SHORT = "approach"
 
 DISPERSIONS = {
     "initial.h_rwy_ft": {"dist": "normal", "mean": 10000.0, "sigma": 300.0, "low": 9100.0, "high": 10900.0},
@@ -52,8 +41,7 @@ def spec(**kw):
 
 
 def write_campaign(tmp_path, name="c.toml", **kw) -> Path:
-    (tmp_path / "short.toml").write_text(SHORT_SCENARIO)
-    d = spec(scenarios=["short.toml"], **kw)
+    d = spec(scenarios=[SHORT], **kw)
     lines = [f"{k} = {json.dumps(v)}" for k, v in d.items() if k != "dispersions"]
     lines.append("[dispersions]")
     for k, v in d["dispersions"].items():
@@ -199,19 +187,19 @@ def test_campaign_rows_resume_and_equal_the_flight_flown_directly(tmp_path, clus
     rows = t.to_pylist()
     assert [(r["index"], r["controller"]) for r in rows] == [(0, "pid"), (0, "smc"), (1, "pid"), (1, "smc")]
     for r in rows:
-        assert r["campaign"] == "t" and r["scenario"] == "short" and r["status"] in ("landed", "crashed")
+        assert r["campaign"] == "t" and r["scenario"] == SHORT and r["status"] in ("landed", "crashed")
         assert {k: r[f"disp_{k}"] for k in DISPERSIONS} == c.draws(r["index"])
         assert r["seed"] == r["disp_seed"] and r["flightctl_version"]
     # determinism: a campaign row is the flight flown here from the same scenario and overrides
     r = rows[3]
-    task = c.task("short", "smc", 1)
+    task = c.task(SHORT, "smc", 1)
     direct = outcome(attach_metrics(fly(task.scenario, make_autopilot("smc"))))
     assert {k: v for k, v in direct.items() if k not in ("wall_time_s", "host")} == \
         {k: r[k] for k in direct if k not in ("wall_time_s", "host")}
     # and what flightctl fly flies with the draws as --set
     from flightctl.cli import main
 
-    argv = ["fly", str(tmp_path / "short.toml"), "--controller", "smc", "--out", str(tmp_path / "fly")]
+    argv = ["fly", SHORT, "--controller", "smc", "--out", str(tmp_path / "fly")]
     assert main(argv + [a for o in c.overrides(1) for a in ("--set", o)]) == 0
     td = json.loads((tmp_path / "fly" / "summary.json").read_text())["touchdown"]
     assert {k: td[k] for k in td} == {k: r[f"td_{k}"] for k in td}

@@ -6,10 +6,11 @@ One process flies flights 0..K-1 of the campaign one after the other (``fly_task
 ``run_campaign`` flies flights 0..N*K-1 on a LocalCluster of N single-threaded workers (started
 before the clock) into a scratch directory. Printed: flights per second and physics steps per
 second of each (steps normalise for flights of different lengths), the ratio N workers / (N x one
-process) on both (the issue's target: >= 0.9), the CPU time per flight in one process and on the
+process) on both (the target: >= 0.9), the CPU time per flight in one process and on the
 workers and their ratio per physics step (what the machinery costs, whatever else the machine
-runs), the load average before and after. The default campaign is the shipped one's dispersions on a short approach
-(10,000 ft, 35,000 ft out), so a measurement takes a minute; ``--campaign dispersed-landing``
+runs), the load average before and after. The default campaign is the shipped `approach` scenario
+(10,000 ft on the outer glideslope) with dispersed wind, turbulence and seed, so a measurement takes
+a minute; ``--campaign dispersed-landing``
 measures full TAEM flights.
 """
 
@@ -23,29 +24,15 @@ import tempfile
 import time
 from pathlib import Path
 
-SHORT = """base = "nominal"
-name = "approach"
-description = "10,000 ft on the outer glideslope, 35,000 ft from the threshold"
-verifies = "throughput measurement"
-[initial]
-x_rwy_ft = -35000.0
-y_rwy_ft = 0.0
-h_rwy_ft = 10000.0
-psi_rwy_deg = 0.0
-keas_kt = 300.0
-gamma_deg = -18.0
-"""
-
-
 def short_campaign(tmp: Path):
+    """The shipped `approach` scenario (10,000 ft on the outer glideslope) with dispersed winds."""
     from flightctl.analysis.campaign import build_campaign
 
-    (tmp / "approach.toml").write_text(SHORT)
     disp = {"wind.steady_kt": {"dist": "uniform", "low": 0.0, "high": 15.0},
             "wind.steady_from_rwy_deg": {"dist": "uniform", "low": 0.0, "high": 360.0},
             "wind.turbulence": {"dist": "choice", "values": ["none", "light", "light", "moderate"]},
             "seed": {"dist": "uniform", "low": 0, "high": 2147483647}}
-    return build_campaign({"name": "throughput", "scenarios": ["approach.toml"], "controllers": ["smc"],
+    return build_campaign({"name": "throughput", "scenarios": ["approach"], "controllers": ["smc"],
                            "flights": 1, "seed": 1, "dispersions": disp}, "throughput", tmp)
 
 
