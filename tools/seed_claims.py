@@ -22,13 +22,14 @@ import argparse
 import json
 import statistics
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+
+from flightctl.analysis.workers import check_jobs, worker_pool  # noqa: E402
 
 CONTROLLERS = ("smc", "pid")
 MEASURES = (
@@ -119,10 +120,12 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=None, help="also write the rows and the table to this file")
     args = ap.parse_args(argv)
     seeds = seeds_of(args.seeds)
-    if not 1 <= args.jobs <= 64:
-        raise SystemExit(f"seed_claims: --jobs {args.jobs} is out of range [1, 64]")
+    try:
+        check_jobs(args.jobs)
+    except ValueError as exc:
+        raise SystemExit(f"seed_claims: {exc}") from None
     jobs = [(sc, c, s) for sc in ("nominal", "seed-gust") for c in CONTROLLERS for s in seeds]
-    with ProcessPoolExecutor(args.jobs) as pool:
+    with worker_pool(args.jobs) as pool:
         rows = list(pool.map(fly_one, jobs))
     table = summarise(rows, seeds)
     statuses = {(sc, c): sum(r["status"] == "landed" for r in rows if r["scenario"] == sc and r["controller"] == c)

@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from multiprocessing import get_context
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -23,6 +22,7 @@ sys.path.insert(0, str(ROOT))
 
 from flightctl.analysis import tuning as T  # noqa: E402
 from flightctl.analysis.stats import wilson_interval  # noqa: E402
+from flightctl.analysis.workers import check_jobs, worker_pool  # noqa: E402
 
 DEFAULT_SCENARIOS = "nominal,dryden-moderate,tailwind,windshear,crosswind-20kt"
 
@@ -61,7 +61,11 @@ def main(argv=None) -> int:
     if set(train) & set(held):
         raise SystemExit("tune: the training and held-out seeds overlap")
     start = json.loads(args.start) if args.start else None
-    with get_context("spawn").Pool(max(1, args.jobs)) as pool:
+    try:
+        check_jobs(args.jobs)
+    except ValueError as exc:
+        raise SystemExit(f"tune: {exc}") from None
+    with worker_pool(args.jobs) as pool:
         def progress(i, ev):
             vals = ", ".join(f"{k} {v:.3g}" for k, v in ev.values.items())
             print(f"[{i:3d}] cost {ev.cost:7.3f} inside {ev.inside}/{ev.flights}  {vals}", flush=True)
