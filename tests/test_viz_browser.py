@@ -66,8 +66,11 @@ def test_replay_in_the_web_viewer(run_dirs, tmp_path):
     shots.mkdir(parents=True, exist_ok=True)
     tabs = _tab_names(run_dirs)
     web, grpc = _free_port(), _free_port()
+    # Ctrl-C (SIGINT) stops the server; a test run started in the background inherits SIGINT ignored,
+    # so the server gets the default disposition back, as in a terminal
     server = subprocess.Popen([str(FLIGHTCTL), "replay", *map(str, run_dirs), "--web", "--web-port", str(web), "--grpc-port", str(grpc)],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         line = server.stdout.readline()
         m = re.search(r"open (http://127\.0\.0\.1:\d+/\?url=\S+)", line)
