@@ -55,8 +55,8 @@ class Guidance:
             raise ValueError(f"Guidance: hac_side={hac_side!r} not in (None, +1 right, -1 left)")
         if not (0.1 <= taem_rate_hz <= 100.0 and 0.1 <= al_rate_hz <= 100.0):
             raise ValueError("Guidance: rates must lie in [0.1, 100] Hz")
-        self.taem = TaemGuidance(side=hac_side)
         self.wind = WindEstimator(profiles.WIND_TAU_S)
+        self.taem = TaemGuidance(side=hac_side, wind=self.wind)
         self.al = AutolandGuidance(wind=self.wind)
         self.taem_rate_hz = taem_rate_hz
         self.al_rate_hz = al_rate_hz

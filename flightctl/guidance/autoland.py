@@ -69,7 +69,7 @@ class AutolandGuidance:
             return
         hw = self.wind.headwind_kt
         self.dx_aim_ft = _clamp(pr.K_AIM_FT_PER_KT * hw, -pr.DX_AIM_MAX_FT, pr.DX_AIM_MAX_FT)
-        self.dv_kt = _clamp(pr.K_V_HEADWIND * hw, 0.0, pr.DV_HEADWIND_MAX_KT)
+        self.dv_kt = pr.headwind_speed_allowance_kt(hw)
         if h_ft < pr.H_AIM_FREEZE_FT:
             self.wind_frozen = True
 

@@ -47,6 +47,16 @@ DV_HEADWIND_MAX_KT = 25.0
 H_AIM_FREEZE_FT = 1500.0
 WIND_TAU_S = 5.0
 
+# wind-aware TAEM energy reference (docs/guidance.md 5.1): E_ref(rtg) = E_nom(rtg) + dE_track + dE_speed.
+# dE_track is the extra energy the remaining ground track costs in the estimated wind: along it
+# dE/ds = (D/W) V/V_g, so each interval of E_nom's slope is scaled by V/V_g - 1 (V the profile's true
+# airspeed sqrt(2g(E_nom - h_ref)), V_g the ground speed along the predicted track's heading: final,
+# spiral, straight leg); dE_speed the kinetic energy of the A/L speed allowance, at SIGMA_ALLOWANCE.
+# The sum is bounded by +/-DE_WIND_MAX_FT.
+WIND_ENERGY_STEPS = 16
+SIGMA_ALLOWANCE = 0.862  # air-density ratio at 5,000 ft (the middle of the outer glideslope)
+DE_WIND_MAX_FT = 6000.0
+
 # A/L interface: TAEM prefinal hands over below H_AL_MAX_FT inside the windows, always below H_AL_FORCE_FT
 H_AL_MAX_FT = 12000.0
 H_AL_FORCE_FT = 5000.0
@@ -176,6 +186,17 @@ def nz_max_trim_g(mach: float, qbar_psf: float) -> float:
 def energy_nominal_ft(rtg_ft: float) -> float:
     """Nominal energy per weight E/W = h + V^2/(2g) (ft) at range-to-go rtg_ft."""
     return _interp(RTG_FT, E_NOM_FT, rtg_ft)[0]
+
+
+def energy_nominal_slope(rtg_ft: float) -> tuple[float, float]:
+    """(E_nom ft, dE_nom/drtg) at range-to-go rtg_ft."""
+    return _interp(RTG_FT, E_NOM_FT, rtg_ft)
+
+
+def headwind_speed_allowance_kt(headwind_kt: float) -> float:
+    """The A/L speed targets' allowance for an estimated headwind (none for a tailwind), kt."""
+    dv = K_V_HEADWIND * headwind_kt
+    return 0.0 if dv < 0.0 else min(dv, DV_HEADWIND_MAX_KT)
 
 
 def energy_sturn_delta_ft(rtg_ft: float) -> float:

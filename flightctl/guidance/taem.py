@@ -8,7 +8,11 @@ cos(gamma)/cos(phi), from the altitude reference h_ref(rtg) along the predicted 
   dnz = K_HDOT (hdot_ref - hdot) + K_H (h_ref - h),  hdot_ref = -dh_ref/drtg * V_ground
 bounded by +/-DNZ_MAX, by the dynamic-pressure limits (below QBAR_MIN the upper bound becomes
 negative: dive; above QBAR_MAX the lower bound becomes positive: pull up) and rate limited.
-Speedbrake: SB_NOM + K_SB_E (E - E_nom(rtg)) + integral; full open in the S-turn.
+Speedbrake: SB_NOM + K_SB_E (E - E_ref(rtg)) + integral; full open in the S-turn.  The energy
+reference E_ref = E_nom(rtg) + wind_energy_ft(): in a headwind the same ground track costs more
+energy (dE/ds = (D/W) V/V_ground) and the approach flies faster (the A/L speed allowance); with a
+WindEstimator the reference carries both, so the speedbrake closes (and the minimum entry point is
+chosen) while there is still energy to keep.  Without one (wind=None) E_ref = E_nom.
 Lateral: acquisition 2.5 deg/deg of heading error to the HAC tangent (limit 50 deg); heading
 alignment: feed-forward atan(V^2/(g R)) + 0.005 deg/ft radial error + 0.2 deg/(ft/s) radial-rate
 error (limit 60 deg); prefinal 0.04 deg/ft + 0.4 deg/(ft/s) of lateral offset (limit 30 deg).
@@ -23,6 +27,9 @@ from flightctl.guidance import profiles as pr
 
 G = 32.174
 R2D = 180.0 / math.pi
+D2R = math.pi / 180.0
+_FPS_PER_KT = 6076.11548556 / 3600.0
+_V_MIN_FPS = 200.0  # floor of the profile airspeed in wind_energy_ft (the tables' V is 500-2,400 ft/s)
 
 PH_STURN, PH_ACQ, PH_HAC, PH_PREFINAL = 0, 1, 2, 3
 
@@ -33,12 +40,13 @@ def _clamp(v, lo, hi):
 
 class TaemGuidance:
     def __init__(self, x_hac_exit_ft: float | None = None, rf_ft: float | None = None,
-                 k_ftpdeg2: float | None = None, side: int | None = None):
+                 k_ftpdeg2: float | None = None, side: int | None = None, wind=None):
         self.x_exit_nom = pr.X_HAC_EXIT_FT if x_hac_exit_ft is None else x_hac_exit_ft
         self.x_exit = self.x_exit_nom
         self.rf = pr.HAC_RF_FT if rf_ft is None else rf_ft
         self.k = pr.HAC_K_FTPDEG2 if k_ftpdeg2 is None else k_ftpdeg2
         self.forced_side = side
+        self.wind = wind  # a WindEstimator (flightctl.guidance.wind_estimate) or None: no wind allowance
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -54,6 +62,7 @@ class TaemGuidance:
         self.sb_int = 0.0
         self.sturn_dir = 0
         self.e_err_ft = 0.0
+        self.de_wind_ft = 0.0
         self.h_ref_ft = 0.0
         self.t_prev = None
         self.q_prev = None
@@ -65,6 +74,47 @@ class TaemGuidance:
     def predicted_rtg(self, x: float, y: float, side: int) -> tuple[float, geo.HacTangent]:
         t = geo.hac_tangent(x, y, self.x_exit, side * self.rf, side, self.rf, self.k)
         return t.leg_ft + geo.hac_arc_ft(t.turn_deg, self.rf, self.k) - self.x_exit, t
+
+    def wind_energy_ft(self, rtg_ft: float, turn_deg: float, psi_leg_deg: float) -> float:
+        """Energy beyond E_nom(rtg_ft) the predicted ground track needs in the estimated wind (ft).
+
+        The track from the threshold back: the final (heading 0) to the HAC exit, the spiral (turn
+        remaining 0..turn_deg, heading -side*theta, theta taken linear in arc length), then the
+        straight leg (psi_leg_deg).  Over WIND_ENERGY_STEPS intervals of E_nom's slope each is scaled by
+        V/V_g - 1, V = sqrt(2g(E_nom - h_ref)) the profile's true airspeed and
+        V_g = sqrt(V^2 - w_cross^2) - w_head the ground speed along that heading; plus the kinetic
+        energy of the A/L headwind speed allowance.  0 without a wind estimator."""
+        w = self.wind
+        if w is None:
+            return 0.0
+        wx, wy = w.wx_fps, w.wy_fps
+        v0 = pr.KEAS_OGS_KT * _FPS_PER_KT
+        dv = pr.headwind_speed_allowance_kt(w.headwind_kt) * _FPS_PER_KT
+        de = ((v0 + dv) ** 2 - v0 * v0) / (2.0 * G * pr.SIGMA_ALLOWANCE)
+        l_final = max(-self.x_exit, 0.0)
+        l_arc = geo.hac_arc_ft(turn_deg, self.rf, self.k)
+        n = pr.WIND_ENERGY_STEPS
+        dr = max(rtg_ft, 0.0) / n
+        side = self.side
+        c_leg, s_leg = math.cos(psi_leg_deg * D2R), math.sin(psi_leg_deg * D2R)
+        for i in range(n):
+            r = (i + 0.5) * dr
+            if r <= l_final:
+                c, sn = 1.0, 0.0
+            elif r <= l_final + l_arc and l_arc > 0.0:
+                psi = -side * turn_deg * (r - l_final) / l_arc * D2R
+                c, sn = math.cos(psi), math.sin(psi)
+            else:
+                c, sn = c_leg, s_leg
+            e, slope = pr.energy_nominal_slope(r)
+            v2 = max(2.0 * G * (e - pr.altitude_reference(r)[0]), _V_MIN_FPS ** 2)
+            v = math.sqrt(v2)
+            w_head = -(wx * c + wy * sn)
+            w_cross = -wx * sn + wy * c
+            vg = math.sqrt(max(v2 - w_cross * w_cross, 0.25 * v2)) - w_head
+            vg = max(vg, 0.5 * v)
+            de += slope * (v / vg - 1.0) * dr
+        return _clamp(de, -pr.DE_WIND_MAX_FT, pr.DE_WIND_MAX_FT)
 
     def choose_side(self, s) -> int:
         """HAC side from geometry and energy: the side whose predicted ground track needs the
@@ -99,8 +149,8 @@ class TaemGuidance:
             rtg, tan = self.predicted_rtg(x, y, side)
             self.rtg_ft = rtg
             self.turn_deg = tan.turn_deg
-            e_nom = pr.energy_nominal_ft(rtg)
-            de = energy - e_nom
+            self.de_wind_ft = self.wind_energy_ft(rtg, tan.turn_deg, tan.psi_t_deg)
+            de = energy - pr.energy_nominal_ft(rtg) - self.de_wind_ft
             if (self.phase == PH_ACQ and not self.mep and s.mach < pr.MACH_SB_CLOSED and de < -pr.E_MEP_FT
                     and pr.X_HAC_EXIT_MEP_FT > self.x_exit):
                 # low energy (judged subsonic, after the uncontrollable supersonic dive): minimum entry
@@ -111,7 +161,8 @@ class TaemGuidance:
                 rtg, tan = self.predicted_rtg(x, y, side)
                 self.rtg_ft = rtg
                 self.turn_deg = tan.turn_deg
-                de = energy - pr.energy_nominal_ft(rtg)
+                self.de_wind_ft = self.wind_energy_ft(rtg, tan.turn_deg, tan.psi_t_deg)
+                de = energy - pr.energy_nominal_ft(rtg) - self.de_wind_ft
             herr = geo.wrap180(tan.psi_t_deg - track)
             d_c = math.hypot(x - xc, y - yc)
             if self.phase == PH_ACQ:
@@ -147,12 +198,14 @@ class TaemGuidance:
             phi = side * (ff + pr.K_PHI_HAC_R * (r - r_ref) + pr.K_PHI_HAC_RDOT * (rdot - rdot_ref))
             phi = _clamp(phi, -pr.PHI_MAX_HAC_DEG, pr.PHI_MAX_HAC_DEG)
             self.rtg_ft = geo.hac_arc_ft(th, self.rf, self.k) - self.x_exit
+            self.de_wind_ft = self.wind_energy_ft(self.rtg_ft, th, 0.0)
             if th < pr.PREFINAL_TURN_DEG:
                 self.phase = PH_PREFINAL
         if self.phase == PH_PREFINAL:
             phi = -(pr.K_PHI_PF_Y * y + pr.K_PHI_PF_YDOT * vy)
             phi = _clamp(phi, -pr.PHI_MAX_PF_DEG, pr.PHI_MAX_PF_DEG)
             self.rtg_ft = max(-x, 0.0)
+            self.de_wind_ft = self.wind_energy_ft(self.rtg_ft, 0.0, 0.0)
         if s.mach > 1.0:
             phi = _clamp(phi, -pr.PHI_MAX_SUPERSONIC_DEG, pr.PHI_MAX_SUPERSONIC_DEG)
         # bank rate limit
@@ -198,7 +251,7 @@ class TaemGuidance:
         nz = _clamp(nz_eq + dnz, pr.NZ_MIN_G, pr.NZ_MAX_G)
 
         # -------------------------------------------------------------- speedbrake
-        de = energy - pr.energy_nominal_ft(rtg)
+        de = energy - pr.energy_nominal_ft(rtg) - self.de_wind_ft
         self.e_err_ft = de
         if s.mach > pr.MACH_SB_CLOSED:
             sb = 0.0  # supersonic: the speedbrake would cost the pitch trim the dive needs
