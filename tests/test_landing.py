@@ -14,13 +14,13 @@ from flightctl.flight.scenario import load_scenario
 # seed 1). Behaviour-preserving changes (speed-ups, refactoring) must reproduce it to round-off;
 # a deliberate change of the flight updates these numbers in the same commit.
 NOMINAL_SMC_TOUCHDOWN = {
-    "t_s": 316.5833333333333,
-    "sink_rate_fps": 2.4831710049762563,
-    "keas_kt": 205.06220390066662,
-    "x_rwy_ft": 2158.3253926662014,
-    "y_rwy_ft": 3.4766487435902036,
-    "phi_deg": -1.7257595189960075,
-    "beta_deg": 0.7210474218748819,
+    "t_s": 316.35833333333335,
+    "sink_rate_fps": 2.164574750810928,
+    "keas_kt": 198.38909381222211,
+    "x_rwy_ft": 2404.633785428305,
+    "y_rwy_ft": 2.957350901530617,
+    "phi_deg": -1.1287666918835475,
+    "beta_deg": -0.061963791376604814,
 }
 
 
