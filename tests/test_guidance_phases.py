@@ -169,3 +169,33 @@ def test_nz_limits_respected():
 def test_bad_side_rejected():
     with pytest.raises(ValueError, match="hac_side"):
         Guidance(hac_side=2)
+
+
+def _acq_state_with_deficit(t, deficit_ft, mach=0.7):
+    s = _state(x=-200000.0, y=-50000.0, h=30000.0, mach=mach)
+    rtg, _ = t.predicted_rtg(s.x_rwy_ft, s.y_rwy_ft, t.side)
+    s.h_rwy_ft = pr.energy_nominal_ft(rtg) - deficit_ft - s.vtas_fps ** 2 / (2 * G)
+    return s
+
+
+@pytest.mark.parametrize("deficit_ft, sb_deg, mep", [
+    (pr.E_MEP_FT + 500.0, pr.SB_NOM_TAEM_DEG, True),  # a deficit beyond E_MEP_FT: always
+    (pr.E_MEP_FLOOR_FT + 500.0, pr.SB_NOM_TAEM_DEG, False),  # a smaller one, speedbrake still open
+    (pr.E_MEP_FLOOR_FT + 500.0, pr.SB_DRAG_FLOOR_DEG, True),  # ... at its drag floor: nothing to close
+    (pr.E_MEP_FLOOR_FT - 500.0, pr.SB_DRAG_FLOOR_DEG, False),
+])
+def test_minimum_entry_point_for_a_deficit_the_speedbrake_cannot_make_up(deficit_ft, sb_deg, mep):
+    # docs/guidance.md 4 and 5.1: the HAC moves 10,000 ft toward the runway when the energy is short
+    # by E_MEP_FT, or by E_MEP_FLOOR_FT once the speedbrake is at its drag floor (0-15 deg: the same drag)
+    t = TaemGuidance(side=1)
+    t.sb_cmd = sb_deg
+    t.step(_acq_state_with_deficit(t, deficit_ft))
+    assert t.mep is mep
+    assert t.x_exit == (pr.X_HAC_EXIT_MEP_FT if mep else pr.X_HAC_EXIT_FT)
+
+
+def test_no_minimum_entry_point_while_supersonic():
+    t = TaemGuidance(side=1)
+    t.sb_cmd = 0.0
+    t.step(_acq_state_with_deficit(t, pr.E_MEP_FT + 500.0, mach=1.5))
+    assert not t.mep

@@ -102,6 +102,8 @@ K_SB_KEAS_FINAL = 1.0
 X_HAC_EXIT_FT = -38000.0
 X_HAC_EXIT_MEP_FT = -28000.0  # minimum entry point: HAC exit moved 10,000 ft closer when energy is low
 E_MEP_FT = 6000.0  # energy deficit (below E_nom) in acquisition that selects the minimum entry point
+E_MEP_FLOOR_FT = 1000.0  # ... or this deficit with the speedbrake at its drag floor
+SB_DRAG_FLOOR_DEG = 15.0  # trimmed drag at 250-300 KEAS is the same within 1-3 % from 0 to 15 deg (docs/guidance.md 5.1)
 HAC_CAPTURE_FACTOR = 1.1
 PREFINAL_TURN_DEG = 5.0
 

@@ -60,6 +60,7 @@ class TaemGuidance:
         self.dnz = 0.0
         self.phi_cmd = 0.0
         self.sb_int = 0.0
+        self.sb_cmd = pr.SB_NOM_TAEM_DEG
         self.sturn_dir = 0
         self.e_err_ft = 0.0
         self.de_wind_ft = 0.0
@@ -151,10 +152,12 @@ class TaemGuidance:
             self.turn_deg = tan.turn_deg
             self.de_wind_ft = self.wind_energy_ft(rtg, tan.turn_deg, tan.psi_t_deg)
             de = energy - pr.energy_nominal_ft(rtg) - self.de_wind_ft
-            if (self.phase == PH_ACQ and not self.mep and s.mach < pr.MACH_SB_CLOSED and de < -pr.E_MEP_FT
+            if (self.phase == PH_ACQ and not self.mep and s.mach < pr.MACH_SB_CLOSED
+                    and (de < -pr.E_MEP_FT or (de < -pr.E_MEP_FLOOR_FT and self.sb_cmd <= pr.SB_DRAG_FLOOR_DEG))
                     and pr.X_HAC_EXIT_MEP_FT > self.x_exit):
                 # low energy (judged subsonic, after the uncontrollable supersonic dive): minimum entry
-                # point - the HAC moves toward the runway, shortening the track
+                # point - the HAC moves toward the runway, shortening the track; a smaller deficit
+                # does it too once the speedbrake is at its drag floor (nothing left to close)
                 self.mep = True
                 self.x_exit = pr.X_HAC_EXIT_MEP_FT
                 xc, yc = self.center
@@ -269,4 +272,6 @@ class TaemGuidance:
             if q > pr.QBAR_MAX_PSF:
                 sb += pr.K_SB_QBAR * (q - pr.QBAR_MAX_PSF)
         sb = _clamp(sb, 0.0, pr.SB_MAX_DEG)
+        if s.mach <= pr.MACH_SB_CLOSED:
+            self.sb_cmd = sb
         return nz, phi, sb, self.phase
