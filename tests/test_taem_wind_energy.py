@@ -82,3 +82,33 @@ def test_spiral_sees_the_wind_turn_through_the_track():
 def test_bounded():
     t = TaemGuidance(side=1, wind=_Wind(-300.0, 0.0))  # a 178-kt headwind
     assert t.wind_energy_ft(300000.0, 0.0, 0.0) == pr.DE_WIND_MAX_FT
+
+
+def test_the_flown_reference_is_recorded_in_taem_and_nan_after():
+    # GuidanceCommand.energy_ref_ft / energy_err_ft (the recorder's energy columns, the replay's energy
+    # tab): in the TAEM the reference the speedbrake law used, NaN once the approach guidance flies
+    import numpy as np
+    from flightctl.core.state import VehicleState
+    from flightctl.guidance import Guidance
+
+    def state(t, x, y, h, psi=30.0, v=800.0, headwind_fps=50.0):
+        c = math.cos(math.radians(psi))
+        return VehicleState(t_s=t, x_rwy_ft=x, y_rwy_ft=y, h_rwy_ft=h, vx_rwy_fps=v * c - headwind_fps,
+                            vy_rwy_fps=v * math.sin(math.radians(psi)), psi_rwy_deg=psi, vtas_fps=v,
+                            keas_kt=280.0, mach=0.8, qbar_psf=266.0)
+
+    g = Guidance(hac_side=1)
+    s = state(0.0, -150000.0, -60000.0, 40000.0)
+    g.reset(s)
+    c = g.step(s)
+    t = g.taem
+    assert t.de_wind_ft > 0.0  # a 50 ft/s headwind estimated from ground minus air velocity
+    assert c.energy_ref_ft == pr.energy_nominal_ft(t.rtg_ft) + t.de_wind_ft
+    assert c.energy_err_ft == pytest.approx(s.h_rwy_ft + s.vtas_fps ** 2 / (2 * G) - c.energy_ref_ft, abs=1e-6)
+    # on the outer glideslope (inside the A/L windows): no TAEM reference
+    s2 = state(0.5, -20000.0, 0.0, g.al.geom.ogs_height_ft(-20000.0), psi=0.0, v=500.0)
+    s2.gamma_deg = -pr.GAMMA_OGS_DEG
+    g2 = Guidance(hac_side=1)
+    g2.reset(s2)
+    c2 = g2.step(s2)
+    assert c2.phase >= 4 and np.isnan(c2.energy_ref_ft) and np.isnan(c2.energy_err_ft)

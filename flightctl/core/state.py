@@ -28,6 +28,8 @@ Body frame: x forward, y right, z down (NASA and JSBSim convention).
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 
@@ -71,6 +73,10 @@ class GuidanceCommand:
     speedbrake_cmd_deg: virtual speedbrake, 0 closed to 60 fully open (lower body flaps).
     gear_down: request the landing gear.
     phase: an integer phase code; names in ``flightctl.guidance.PHASE_NAMES``.
+    energy_ref_ft: the TAEM energy reference E_ref = h + V^2/2g the speedbrake law works on (the
+        still-air line plus the estimated wind's cost, docs/guidance.md 5.1); NaN outside the TAEM.
+    energy_err_ft: the energy guidance sees (h + V_tas^2/2g, measured) minus energy_ref_ft; NaN outside
+        the TAEM.
     """
 
     nz_cmd_g: float = 1.0
@@ -79,3 +85,5 @@ class GuidanceCommand:
     speedbrake_cmd_deg: float = 0.0
     gear_down: bool = False
     phase: int = 0
+    energy_ref_ft: float = math.nan
+    energy_err_ft: float = math.nan

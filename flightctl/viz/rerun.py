@@ -100,6 +100,7 @@ _GROUPS: dict[str, tuple[str, ...]] = {
     "wind": ("wind_north_fps", "wind_east_fps", "wind_down_fps", "alpha_imposed_active"),
     "gear": ("gear_cmd_norm", "gear_pos_norm"),
     "phase": ("phase",),
+    "energy_guidance": ("energy_ref_ft", "energy_err_ft"),  # the TAEM's flown reference (NaN after)
     # SMC/SMDO internals (flightctl.control.smc_autopilot telemetry): the seed's Figs. 8.8-8.10 by channel
     **{f"ctl/{q}_{ch}": tuple(f"ctl_{q}_{c}" for c in cs)
        for q in ("sigma", "s", "dhat") for ch, cs in (("nz", ("nz",)), ("phi", ("phi",)), ("pqr", ("p", "q", "r")))},
@@ -741,6 +742,9 @@ def _send_rows(rec, name: str, cols: Mapping[str, np.ndarray], runway: Runway, *
         e = energy_ft(cols["h_rwy_ft"][m], cols["vtas_fps"][m])
         ref = (energy.energy_ref_ft(cols["x_rwy_ft"][m], cols["y_rwy_ft"][m], cols["phase"][m])
                if energy is not None and all(k in cols for k in ("x_rwy_ft", "y_rwy_ft", "phase")) else np.full(len(e), np.nan))
+        if "energy_ref_ft" in cols:  # the reference the guidance flew (0.4.0 on), where it flew one
+            flown = np.asarray(cols["energy_ref_ft"], dtype=np.float64)[m]
+            ref = np.where(np.isfinite(flown), flown, ref)
         rec.send_record_batch(_scalar_batch([(f"/{root}/derived/energy", np.stack((e, ref), axis=1).ravel())], timelines, t[m]),
                               index=list(timelines.names))
     if all(k in cols for k in ("x_rwy_ft", "y_rwy_ft", "h_rwy_ft")):

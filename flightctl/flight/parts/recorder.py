@@ -23,6 +23,9 @@ STATE_COLUMNS = (
     "wind_north_fps", "wind_east_fps", "wind_down_fps", "alpha_imposed_active", "alpha_imposed_deg",
 )
 SURFACE_COLUMNS = tuple(f"{s}_cmd_deg" for s in SURFACE_ORDER) + tuple(f"{s}_pos_deg" for s in SURFACE_ORDER)
+# the guidance's TAEM energy reference and error (GuidanceCommand; NaN outside the TAEM), since 0.4.0:
+# a run saved before has none, and readers treat them as optional
+GUIDANCE_COLUMNS = ("energy_ref_ft", "energy_err_ft")
 
 
 class RecorderPart:
@@ -34,7 +37,7 @@ class RecorderPart:
         self.autopilot = autopilot
         self.every = every
         self.ctl_names = tuple(f"ctl_{n}" for n in autopilot.telemetry_names)
-        self.names = STATE_COLUMNS + SURFACE_COLUMNS + self.ctl_names
+        self.names = STATE_COLUMNS + SURFACE_COLUMNS + GUIDANCE_COLUMNS + self.ctl_names
         self.row = 0
 
     def start(self, ctx: FlightContext) -> int:
@@ -71,7 +74,7 @@ class RecorderPart:
             v.pitch_deg, v.roll_deg, v.yaw_deg, v.speedbrake_deg,
             wind_n(), wind_e(), wind_d(), 1.0 if ctx.alpha_active else 0.0, ctx.alpha_imposed_deg,
             cm[0], cm[1], cm[2], cm[3], cm[4], cm[5], cm[6], pos0(), pos1(), pos2(), pos3(), pos4(), pos5(), pos6(),
-            *ctl,
+            g.energy_ref_ft, g.energy_err_ft, *ctl,
         )
         self.row += 1
         return k + self.every
