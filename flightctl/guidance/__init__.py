@@ -128,8 +128,7 @@ class Guidance:
                 self.phase = ph
                 c.nz_cmd_g, c.phi_cmd_deg, c.speedbrake_cmd_deg = nz, phi, sb
                 c.gear_down, c.r_cmd_dps, c.phase = self.al.gear_down, 0.0, ph
-                c.energy_ref_ft = profiles.energy_nominal_ft(self.taem.rtg_ft) + self.taem.de_wind_ft
-                c.energy_err_ft = self.taem.e_err_ft
+                c.energy_ref_ft, c.energy_err_ft = self.taem.e_ref_ft, self.taem.e_err_ft
                 return c
         nz, phi, sb, gear, ph = self.al.step(state)
         self.phase = ph

@@ -63,6 +63,7 @@ class TaemGuidance:
         self.sb_cmd = pr.SB_NOM_TAEM_DEG
         self.sturn_dir = 0
         self.e_err_ft = 0.0
+        self.e_ref_ft = math.nan  # E_ref = E_nom(rtg) + de_wind_ft of the last update (telemetry)
         self.de_wind_ft = 0.0
         self.h_ref_ft = 0.0
         self.t_prev = None
@@ -102,7 +103,7 @@ class TaemGuidance:
             r = (i + 0.5) * dr
             if r <= l_final:
                 c, sn = 1.0, 0.0
-            elif r <= l_final + l_arc and l_arc > 0.0:
+            elif r <= l_final + l_arc:  # here l_arc > 0
                 psi = -side * turn_deg * (r - l_final) / l_arc * D2R
                 c, sn = math.cos(psi), math.sin(psi)
             else:
@@ -254,7 +255,9 @@ class TaemGuidance:
         nz = _clamp(nz_eq + dnz, pr.NZ_MIN_G, pr.NZ_MAX_G)
 
         # -------------------------------------------------------------- speedbrake
-        de = energy - pr.energy_nominal_ft(rtg) - self.de_wind_ft
+        e_nom = pr.energy_nominal_ft(rtg)
+        self.e_ref_ft = e_nom + self.de_wind_ft
+        de = energy - e_nom - self.de_wind_ft
         self.e_err_ft = de
         if s.mach > pr.MACH_SB_CLOSED:
             sb = 0.0  # supersonic: the speedbrake would cost the pitch trim the dive needs

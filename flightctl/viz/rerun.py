@@ -740,11 +740,13 @@ def _send_rows(rec, name: str, cols: Mapping[str, np.ndarray], runway: Runway, *
     if energy_mask is not None and energy_mask.any() and all(k in cols for k in ("h_rwy_ft", "vtas_fps")):
         m = energy_mask
         e = energy_ft(cols["h_rwy_ft"][m], cols["vtas_fps"][m])
-        ref = (energy.energy_ref_ft(cols["x_rwy_ft"][m], cols["y_rwy_ft"][m], cols["phase"][m])
-               if energy is not None and all(k in cols for k in ("x_rwy_ft", "y_rwy_ft", "phase")) else np.full(len(e), np.nan))
-        if "energy_ref_ft" in cols:  # the reference the guidance flew (0.4.0 on), where it flew one
-            flown = np.asarray(cols["energy_ref_ft"], dtype=np.float64)[m]
-            ref = np.where(np.isfinite(flown), flown, ref)
+        # the reference the guidance flew (recorded from 0.4.0 on, NaN after the TAEM); where there is
+        # none, the still-air line reconstructed from the position
+        ref = (np.array(cols["energy_ref_ft"], dtype=np.float64)[m] if "energy_ref_ft" in cols
+               else np.full(len(e), np.nan))
+        need = ~np.isfinite(ref)
+        if need.any() and energy is not None and all(k in cols for k in ("x_rwy_ft", "y_rwy_ft", "phase")):
+            ref[need] = energy.energy_ref_ft(cols["x_rwy_ft"][m][need], cols["y_rwy_ft"][m][need], cols["phase"][m][need])
         rec.send_record_batch(_scalar_batch([(f"/{root}/derived/energy", np.stack((e, ref), axis=1).ravel())], timelines, t[m]),
                               index=list(timelines.names))
     if all(k in cols for k in ("x_rwy_ft", "y_rwy_ft", "h_rwy_ft")):
