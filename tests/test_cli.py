@@ -60,7 +60,7 @@ def test_fly_exit_0_when_the_vehicle_crashes_and_3_with_strict(tmp_path, capsys)
 
 
 def test_compare_exit_0_with_a_crash_in_the_matrix_and_3_with_strict(tmp_path):
-    args = ["compare", "nominal", "--controllers", "pid", "--no-progress", *CRASH]
+    args = ["compare", "nominal", "--controllers", "pid", "--no-progress", "--seeds", "none", "--no-maneuvers", *CRASH]
     assert main([*args, "--out", str(tmp_path / "c")]) == 0
     assert (tmp_path / "c" / "report.html").is_file()
     assert main([*args, "--out", str(tmp_path / "d"), "--strict"]) == 3

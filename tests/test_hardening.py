@@ -539,7 +539,8 @@ def test_compare_reuses_complete_matching_runs(tmp_path, capsys, monkeypatch):
 def test_exit_codes_through_the_real_command_line(tmp_path, command):
     """2 for bad input, 0 for a flight that did not land, 3 with --strict (README, flightctl --help):
     through ``python -m flightctl`` and the installed ``flightctl`` script."""
-    extra = ["--controllers", "pid", "--no-progress"] if command == "compare" else ["--controller", "pid"]
+    extra = (["--controllers", "pid", "--no-progress", "--seeds", "none", "--no-maneuvers"] if command == "compare"
+             else ["--controller", "pid"])  # --strict judges the matrix's flights only (commands.cmd_compare)
     script = Path(sys.executable).with_name("flightctl")
     runners = [[sys.executable, "-m", "flightctl"]] + ([[str(script)]] if script.is_file() else [])
     for i, runner in enumerate(runners):
