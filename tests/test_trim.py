@@ -5,6 +5,7 @@ import pytest
 
 from flightctl.vehicle.sim import Simulation
 from flightctl.flight.trim import TrimError, trim_glide
+from flightctl.vehicle.surfaces import LIMITS_DEG, SURFACE_ORDER
 
 
 @pytest.fixture(scope="module")
@@ -111,3 +112,43 @@ def test_held_flap_bad_arguments(sim):
         trim_glide(sim, h_rwy_ft=3000, keas_kt=307, held_deg={"left_lower_body_flap": -5.0})
     with pytest.raises(ValueError, match="pitch_effector must be 'wing_flaps'"):
         trim_glide(sim, h_rwy_ft=3000, keas_kt=307, pitch_effector="mixer", held_deg={"left_lower_body_flap": 5.0})
+
+
+@pytest.mark.parametrize("flap, deg", [("left_lower_body_flap", 40.0), ("right_upper_body_flap", -40.0)])
+def test_free_flap_trim_balances_all_three_axes_and_is_no_steeper_than_the_flush_one(sim, flap, deg):
+    """With every other surface free (the other body flaps too) the trim still balances lift, drag
+    (L/D = -cot gamma) and JSBSim's three CG moments, holds the jammed flap where it is, keeps every
+    surface in NASA's travel, and finds a glide at least as flat as the one with the other body
+    flaps flush (its solutions are among the free trim's)."""
+    flush = trim_glide(sim, h_rwy_ft=3000, keas_kt=307, held_deg={flap: deg})
+    r = trim_glide(sim, h_rwy_ft=3000, keas_kt=307, held_deg={flap: deg}, free_flaps=True)
+    assert r.residual < 1e-7
+    assert r.lift_to_drag == pytest.approx(-1.0 / np.tan(np.radians(r.gamma_deg)), rel=1e-6)
+    qsb = sim.get("qbar_area") * sim["metrics/bw-ft"]
+    for moment in ("l_aero", "m_aero", "n_aero"):
+        assert abs(sim.get(moment)) < 1e-6 * qsb
+    surfaces = dict(r.surfaces)
+    assert surfaces[flap] == deg
+    for name, (lo, hi) in zip(SURFACE_ORDER, LIMITS_DEG):
+        assert lo - 1e-9 <= surfaces[name] <= hi + 1e-9, name
+    assert r.gamma_deg >= flush.gamma_deg - 1e-6
+
+
+def test_free_flaps_trim_the_glide_the_wing_flaps_alone_cannot(sim):
+    """A lower body flap jammed at +60 deg, 200 KEAS, gear down: on the wing flaps and rudder alone
+    (the other body flaps flush) the wing flaps run out of travel; with the other body flaps free
+    (an upper flap raised against the jammed flap's nose-down moment) the glide trims."""
+    held = {"left_lower_body_flap": 60.0}
+    with pytest.raises(TrimError, match="wing flap"):
+        trim_glide(sim, h_rwy_ft=100, keas_kt=200, gear_down=True, held_deg=held)
+    r = trim_glide(sim, h_rwy_ft=100, keas_kt=200, gear_down=True, held_deg=held, free_flaps=True)
+    assert r.residual < 1e-7
+    surfaces = dict(r.surfaces)
+    assert min(surfaces["left_upper_body_flap"], surfaces["right_upper_body_flap"]) < -5.0
+    assert 2.0 < r.lift_to_drag < 4.09  # below the healthy vehicle's 4.09 there (docs/faults.md)
+
+
+def test_free_flaps_bad_arguments(sim):
+    with pytest.raises(ValueError, match=r"speedbrake_deg = 10.0 with free_flaps; allowed: 0"):
+        trim_glide(sim, h_rwy_ft=3000, keas_kt=307, speedbrake_deg=10.0, held_deg={"left_lower_body_flap": 5.0},
+                   free_flaps=True)

@@ -22,6 +22,12 @@ so that the rolling and yawing moments about the CG vanish as well as lift, drag
 moment (five unknowns: alpha, gamma, left and right wing flap, rudder; the free body flaps where
 the speedbrake puts them). The flight is wings level at zero sideslip; the side force that leaves
 is not balanced (a few degrees of bank or sideslip would balance it) and is reported.
+
+With ``free_flaps``, every surface but the held ones (if any) is free (both wing flaps, the body
+flaps within their own travel, the rudder): the same five equations then leave a family of glides,
+and the trim is the flattest of them (the largest gamma, so the best L/D at that speed), found by
+sequential least squares (SLSQP) with the five balances as equality constraints. It says what the
+best allocation of the remaining surfaces could make of the glide, whatever allocator flies it.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize
 
 from flightctl.control.allocation.mixer import NasaMixer, speedbrake_flaps
 from flightctl.vehicle.surfaces import LIMITS_DEG, SURFACE_GROUPS, SURFACE_ORDER
@@ -95,6 +101,7 @@ def trim_glide(
     psi_rwy_deg: float = 0.0,
     pitch_effector: str = "wing_flaps",
     held_deg: dict[str, float] | None = None,
+    free_flaps: bool = False,
 ) -> TrimResult:
     """Solve the steady glide; leaves ``sim`` initialised at the trimmed state.
 
@@ -104,7 +111,8 @@ def trim_glide(
     cannot hold the nose up). ``wing_flap_deg`` then reports the virtual elevator.
     ``held_deg``: body flaps held at a position (a failed surface; the speedbrake sets the
     others), the glide then trimmed in all three axes on the wing flaps and the rudder (module
-    docstring).
+    docstring). ``free_flaps``: every surface not in ``held_deg`` (which may be empty) is free, the
+    body flaps too, and the trim is the flattest glide they can balance (module docstring).
     """
     if pitch_effector not in ("wing_flaps", "mixer"):
         raise ValueError(f"trim: pitch_effector = {pitch_effector!r}; allowed: 'wing_flaps', 'mixer'")
@@ -113,9 +121,11 @@ def trim_glide(
         raise ValueError("trim: give exactly one of keas_kt or mach")
     if not 0.0 <= speedbrake_deg <= 60.0:
         raise ValueError(f"trim: speedbrake_deg = {speedbrake_deg} is out of range [0, 60]")
-    if held_deg:
+    if free_flaps and speedbrake_deg != 0.0:
+        raise ValueError(f"trim: speedbrake_deg = {speedbrake_deg} with free_flaps; allowed: 0 (the trim places every free body flap)")
+    if held_deg or free_flaps:
         return _trim_held(sim, h_rwy_ft, keas_kt, mach, speedbrake_deg, gear_down, x_rwy_ft, y_rwy_ft,
-                          psi_rwy_deg, pitch_effector, dict(held_deg))
+                          psi_rwy_deg, pitch_effector, dict(held_deg), free_flaps)
     upper, lower = speedbrake_flaps(speedbrake_deg)
 
     def setup(x: np.ndarray) -> None:
@@ -216,7 +226,7 @@ def _result(sim: Simulation, alpha, gamma, wing_flap, speedbrake_deg, gear_down,
 
 
 def _trim_held(sim, h_rwy_ft, keas_kt, mach, speedbrake_deg, gear_down, x_rwy_ft, y_rwy_ft, psi_rwy_deg,
-               pitch_effector, held) -> TrimResult:
+               pitch_effector, held, free_flaps=False) -> TrimResult:
     """The three-axis trim with body flaps held (:func:`trim_glide`'s ``held_deg``)."""
     if pitch_effector != "wing_flaps":
         raise ValueError("trim: held_deg trims on the wing flaps and the rudder: pitch_effector must be 'wing_flaps'")
@@ -226,6 +236,9 @@ def _trim_held(sim, h_rwy_ft, keas_kt, mach, speedbrake_deg, gear_down, x_rwy_ft
         lo, hi = LIMITS_DEG[SURFACE_ORDER.index(name)]
         if not lo <= value <= hi:
             raise ValueError(f"trim: held_deg[{name!r}] = {value} is out of range [{lo:g}, {hi:g}]")
+    if free_flaps:
+        return _trim_held_free(sim, h_rwy_ft, keas_kt, mach, speedbrake_deg, gear_down, x_rwy_ft, y_rwy_ft,
+                               psi_rwy_deg, held)
     upper, lower = speedbrake_flaps(speedbrake_deg)
     body = {"left_upper_body_flap": upper, "right_upper_body_flap": upper,
             "left_lower_body_flap": lower, "right_lower_body_flap": lower, **held}
@@ -272,3 +285,64 @@ def _trim_held(sim, h_rwy_ft, keas_kt, mach, speedbrake_deg, gear_down, x_rwy_ft
         side_force_g=sim.get("CY") * sim.get("qbar_area") / (sim.get("mass") * sim.get("gravity")),
     )
 
+
+def _trim_held_free(sim, h_rwy_ft, keas_kt, mach, speedbrake_deg, gear_down, x_rwy_ft, y_rwy_ft, psi_rwy_deg,
+                    held) -> TrimResult:
+    """The flattest three-axis glide with body flaps held and every other surface free
+    (:func:`trim_glide`'s ``free_flaps``). Unknowns: alpha, gamma and the free surfaces within their
+    travel; constraints: the five balances of :func:`_balance` (lateral); objective: the largest
+    gamma; from three starts with the free surfaces at 0 and one from the trim with the other body
+    flaps flush (where that exists), the flattest kept. A local optimum: the best glide found, not
+    a proof that none is flatter. The speedbrake has no part here (every body flap not held is free)."""
+    free = [s for s in SURFACE_ORDER if s not in held]
+    n0 = 2  # alpha, gamma
+    bounds = [(-2.0, 30.0), (-80.0, 20.0)] + [LIMITS_DEG[SURFACE_ORDER.index(s)] for s in free]
+    last: dict = {}
+
+    def surfaces_of(x: np.ndarray) -> dict[str, float]:
+        out = {s: float(v) for s, v in zip(free, x[n0:])}
+        out.update(held)
+        return {s: out[s] for s in SURFACE_ORDER}
+
+    def balance(x: np.ndarray) -> np.ndarray:
+        key = x.tobytes()
+        if last.get("key") != key:  # SLSQP asks for the constraints at the same point more than once
+            sim.initialize(InitialCondition(
+                x_rwy_ft=x_rwy_ft, y_rwy_ft=y_rwy_ft, h_rwy_ft=h_rwy_ft, psi_rwy_deg=psi_rwy_deg,
+                gamma_deg=float(x[1]), keas_kt=keas_kt, mach=mach, alpha_deg=float(x[0]),
+                surfaces_deg=surfaces_of(x), gear_down=gear_down))
+            last["key"], last["fun"] = key, _balance(sim, float(x[1]), lateral=True)
+        return last["fun"]
+
+    starts = [np.array([alpha0, -15.0] + [min(max(0.0, lo), hi) for lo, hi in bounds[n0:]]) for alpha0 in (8.0, 14.0, 20.0)]
+    if held:  # and from the trim with the other body flaps flush, where there is one
+        try:
+            flush = _trim_held(sim, h_rwy_ft, keas_kt, mach, 0.0, gear_down, x_rwy_ft, y_rwy_ft, psi_rwy_deg,
+                               "wing_flaps", held)
+            at = dict(flush.surfaces)
+            starts.append(np.array([flush.alpha_deg, flush.gamma_deg] + [at[s] for s in free]))
+        except TrimError:
+            pass
+    best = None
+    for x0 in starts:
+        sol = minimize(lambda x: -x[1] / 10.0, x0, method="SLSQP", bounds=bounds,
+                       constraints=[{"type": "eq", "fun": balance}], options={"maxiter": 300, "ftol": 1e-12})
+        worst = float(np.max(np.abs(balance(sol.x))))
+        if worst < 1e-6 and (best is None or sol.x[1] > best[0][1]):
+            best = (sol.x.copy(), worst)
+    speed = f"{keas_kt} KEAS" if keas_kt is not None else f"Mach {mach}"
+    what = ", ".join(f"{k} {v:+g} deg" for k, v in held.items()) or "no surface held"
+    if best is None:
+        raise TrimError(f"no trimmed glide at {speed} at {h_rwy_ft:.0f} ft with {what}, every other surface free, "
+                        f"gear {'down' if gear_down else 'up'}")
+    x, worst = best
+    balance(x)  # leaves sim at the trimmed state
+    surfaces = surfaces_of(x)
+    return _result(
+        sim, float(x[0]), float(x[1]), 0.5 * (surfaces["left_wing_flap"] + surfaces["right_wing_flap"]), speedbrake_deg,
+        gear_down, worst, "wing_flaps",
+        wing_flap_diff_deg=0.5 * (surfaces["left_wing_flap"] - surfaces["right_wing_flap"]),
+        rudder_deg=surfaces["rudder"],
+        surfaces=tuple(surfaces.items()),
+        side_force_g=sim.get("CY") * sim.get("qbar_area") / (sim.get("mass") * sim.get("gravity")),
+    )
