@@ -3,10 +3,12 @@ detection and the constrained allocator's reconfiguration (flightctl.control.all
 
 References: a jam holds the jam position from the physics step the fault acts on (aircraft/hl20/README.md);
 loss of effectiveness scales the surface's increments of NASA's DAVE-ML build-up (flightctl.vehicle.daveml)
-by its factor; a reconfigured allocator holds a failed surface at its measured position, so the moment
-demand is met by the others with that surface's moment Bs_i (x_i - x0_i) in the balance (the
-least-squares optimality of the remaining six, checked against scipy's bounded least squares); a fault
-never detected leaves the flight software as it was: the flight is bit-identical up to the fault.
+by its factor; a reconfigured allocator holds a failed surface at its measured position, and the moment
+demand is met by the others, with that surface's moment Bs_i (x_i - x0_i) in the balance
+(held_moment "model": the least-squares optimality of the remaining six, checked against scipy's
+bounded least squares) or left to the autopilot's feedback (the default, "feedback": the six allocate
+as if the surface sat at its base deflection); a fault never detected leaves the flight software as it
+was: the flight is bit-identical up to the fault.
 """
 
 import numpy as np
@@ -169,13 +171,66 @@ def test_a_held_surface_stays_at_its_measured_position_and_the_others_meet_the_d
     healthy = allocator()
     h = list(healthy.allocate(-4.0, 3.0, 1.0, 20.0).commands_deg)
     assert max(map(abs, healthy.residual_coeffs)) < 1e-6  # the healthy demand is feasible
-    a = allocator()
+    a = allocator(held_moment="model")
     a.set_failure(LL, "jam")
     a.set_surface_positions([0.0, 0.0, -7.0, -7.0, 10.0, 20.0, 0.0])
     cmds = a.allocate(-4.0, 3.0, 1.0, 20.0).commands_deg
     assert cmds[LL] == 10.0 and cmds != h
     assert a.demand_coeffs == pytest.approx(healthy.demand_coeffs, abs=1e-15)
     assert max(map(abs, a.residual_coeffs)) < 1e-6  # met by the other six with the flap's moment counted
+
+
+UL = SURFACES.index("left_upper_body_flap")
+
+
+def test_in_feedback_mode_a_held_surface_is_out_of_the_balance():
+    """held_moment "feedback" (the default): the held flap's column is zero, its command is its
+    measured position, and the other six allocate exactly as if it sat at its base deflection with
+    its moment counted (held_moment "model" with the flap held at x0, where its moment is zero),
+    meeting the whole demand; with the flap's moment counted at -45 deg they would not."""
+    fb = allocator()
+    assert fb.held_moment == "feedback"
+    fb.set_failure(UL, "jam")
+    fb.set_surface_positions([0.0, 0.0, -45.0, 0.0, 0.0, 0.0, 0.0])
+    bs = fb.problem(-4.0, 3.0, 1.0, 0.0)[6]
+    assert [row[UL] for row in bs] == [0.0, 0.0, 0.0] and bs[1][UL + 1] != 0.0
+    cmds = list(fb.allocate(-4.0, 3.0, 1.0, 0.0).commands_deg)
+    at_base = allocator(held_moment="model")
+    at_base.set_failure(UL, "jam")
+    at_base.set_surface_positions([0.0] * 7)  # x0 of the upper flaps at speedbrake 0
+    ref = list(at_base.allocate(-4.0, 3.0, 1.0, 0.0).commands_deg)
+    assert cmds[UL] == -45.0 and ref[UL] == 0.0
+    # equal up to the tertiary term's bias: the rows' common scale counts the held column in "model"
+    assert [c for i, c in enumerate(cmds) if i != UL] == pytest.approx([c for i, c in enumerate(ref) if i != UL], abs=1e-5)
+    assert max(map(abs, fb.residual_coeffs)) < 1e-6
+    model = allocator(held_moment="model")
+    model.set_failure(UL, "jam")
+    model.set_surface_positions([0.0, 0.0, -45.0, 0.0, 0.0, 0.0, 0.0])
+    assert list(model.allocate(-4.0, 3.0, 1.0, 0.0).commands_deg) != cmds
+    with pytest.raises(ValueError, match="held_moment = 'none' is not one of feedback, model"):
+        ConstrainedAllocator(held_moment="none")
+
+
+@pytest.mark.parametrize("held_moment, departs", [("model", True), ("feedback", False)])
+def test_an_upper_flap_jammed_at_minus_45_deg_departs_only_with_its_moment_fed_forward(monkeypatch, held_moment, departs):
+    """docs/faults.md: on the outer glideslope (300 KEAS, 10,000 ft) the left upper body flap jammed
+    at -45 deg at 1 s, detected 0.5 s later. With the held flap's moment fed forward through the
+    linear onboard model the SMC/SMDO departs (body rate beyond 3 rad/s) within seconds; with it left
+    to the autopilot's feedback the flight flies on."""
+    from flightctl.control import make_autopilot
+    from flightctl.flight import loop
+
+    monkeypatch.setattr(loop, "make_allocator", lambda name: ConstrainedAllocator(held_moment=held_moment))
+    sc = apply_overrides(load_scenario("jam-lower-body-flap"), [
+        "seed=1001", "sim.t_max_s=8.0", "initial.x_rwy_ft=-33975.0", "initial.y_rwy_ft=0.0", "initial.h_rwy_ft=10000.0",
+        "initial.psi_rwy_deg=0.0", "initial.keas_kt=300.0", "initial.gamma_deg=-20.0",
+        "faults.0.surface=left_upper_body_flap", "faults.0.position_deg=-45.0", "faults.0.t_s=1.0"])
+    r = fly(sc, make_autopilot("smc"), config=FlightConfig(allocator="constrained"))
+    assert (r.summary["status"] == "diverged") == departs, r.summary["status"]
+    after = r["t_s"] > 1.6
+    assert np.all(r["left_upper_body_flap_pos_deg"][after] == -45.0)
+    if not departs:
+        assert np.max(np.abs(r["beta_deg"][after])) < 3.0
 
 
 def test_the_reconfigured_solution_is_the_bounded_least_squares_optimum_of_the_rest():

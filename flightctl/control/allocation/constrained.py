@@ -54,8 +54,19 @@ failed and how (``kind`` one of flightctl.vehicle.surfaces.FAULT_KINDS):
   jam, hardover, float   the surface is no control any more: it is held at its measured position
                          (``set_surface_positions``, given before each allocation; a hardover or a
                          float still moves, toward its stop or 0 deg), i.e. its bounds are that
-                         position, so its moment Bs_i (x_i - x0_i) enters the balance and the other
-                         surfaces make up the rest (its command is that position);
+                         position (its command is that position). What becomes of its moment is
+                         ``held_moment``:
+                         "feedback" (the default): its column of Bs is left out, so the other six
+                         meet the whole demand and the held surface's moment reaches the autopilot
+                         as a disturbance, taken out by its feedback (the SMC/SMDO's observers, the
+                         PID's integrators) as it is without detection;
+                         "model": its moment Bs_i (x_i - x0_i) enters the balance and the other
+                         surfaces make up the rest at once. Bs_i is the slope at x0 (exact over
+                         NASA's first 15-deg segment), so far from x0 that feed-forward is wrong by
+                         a third (an upper body flap at -45 deg: roll and yaw 33 % short, pitch 30 %
+                         over) and the other surfaces are driven to where their own slopes no
+                         longer hold; with an upper flap jammed at -45 deg at 300 KEAS both
+                         autopilots depart within seconds of the detection (docs/faults.md);
   loss_of_effectiveness  its column of Bs times ``value`` (the remaining fraction);
   rate_limit             its rate bound ``value`` deg/s instead of 30.
 A surface without a failure is allocated exactly as before (the arithmetic is unchanged).
@@ -76,6 +87,7 @@ W_SB = 10.0
 W_REG = 0.01
 RATE_LIMIT_DPS = 30.0
 KKT_TOL = 1e-2 * W_REG ** 2  # a multiplier worth 0.01 deg of the tertiary term
+HELD_MOMENT_MODES = ("feedback", "model")  # what a held surface's moment does (module docstring)
 LL, LR = 4, 5  # lower body flaps in SURFACE_ORDER
 
 
@@ -89,9 +101,12 @@ class ConstrainedAllocator:
     name = "constrained"
 
     def __init__(self, model: EffectivenessModel | None = None, rate_limit_dps: float = RATE_LIMIT_DPS,
-                 one_sided: bool = True):
+                 one_sided: bool = True, held_moment: str = "feedback"):
         if not rate_limit_dps > 0.0:
             raise ValueError(f"rate_limit_dps = {rate_limit_dps} is out of range (0, inf)")
+        if held_moment not in HELD_MOMENT_MODES:
+            raise ValueError(f"held_moment = {held_moment!r} is not one of {', '.join(HELD_MOMENT_MODES)}")
+        self.held_moment = held_moment
         self.model = model if model is not None else EffectivenessModel()
         self.rate_limit_dps = float(rate_limit_dps)
         self.one_sided = bool(one_sided)
@@ -200,6 +215,9 @@ class ConstrainedAllocator:
         if self._scaled:  # a loss of effectiveness: that surface's column scaled
             eff = self.effectiveness
             bs = tuple(tuple(row[c] * eff[c] for c in range(7)) for row in bs)
+        if self.held and self.held_moment == "feedback":  # held surfaces out of the balance
+            held = self.held
+            bs = tuple(tuple(0.0 if c in held else row[c] for c in range(7)) for row in bs)
         upper, lower = speedbrake_flaps(sb)
         x0 = (0.0, 0.0, upper, upper, lower, lower, 0.0)
         # Row weights: angular acceleration per unit qbar, over the largest row norm, times W_M.
