@@ -277,11 +277,18 @@ def _trim_held(sim, h_rwy_ft, keas_kt, mach, speedbrake_deg, gear_down, x_rwy_ft
         why = f": the {', '.join(stops)} at the stop" if stops else ""
         raise TrimError(f"no trimmed glide at {where}{why} (largest residual {worst:.3g})")
     setup(x)
+    return _result_held(sim, float(x[0]), float(x[1]), surfaces_of(x), speedbrake_deg, gear_down, worst)
+
+
+def _result_held(sim: Simulation, alpha, gamma, surfaces: dict[str, float], speedbrake_deg, gear_down, worst) -> TrimResult:
+    """The result of a three-axis trim (surfaces held) at the trimmed state ``sim`` holds: the wing
+    flaps' mean and half difference, the rudder, every surface and the side force left, in g."""
+    left, right = surfaces["left_wing_flap"], surfaces["right_wing_flap"]
     return _result(
-        sim, float(x[0]), float(x[1]), 0.5 * float(x[2] + x[3]), speedbrake_deg, gear_down, worst, pitch_effector,
-        wing_flap_diff_deg=0.5 * float(x[2] - x[3]),
-        rudder_deg=float(x[4]),
-        surfaces=tuple(surfaces_of(x).items()),
+        sim, alpha, gamma, 0.5 * (left + right), speedbrake_deg, gear_down, worst, "wing_flaps",
+        wing_flap_diff_deg=0.5 * (left - right),
+        rudder_deg=surfaces["rudder"],
+        surfaces=tuple(surfaces.items()),
         side_force_g=sim.get("CY") * sim.get("qbar_area") / (sim.get("mass") * sim.get("gravity")),
     )
 
@@ -337,12 +344,4 @@ def _trim_held_free(sim, h_rwy_ft, keas_kt, mach, speedbrake_deg, gear_down, x_r
                         f"gear {'down' if gear_down else 'up'}")
     x, worst = best
     balance(x)  # leaves sim at the trimmed state
-    surfaces = surfaces_of(x)
-    return _result(
-        sim, float(x[0]), float(x[1]), 0.5 * (surfaces["left_wing_flap"] + surfaces["right_wing_flap"]), speedbrake_deg,
-        gear_down, worst, "wing_flaps",
-        wing_flap_diff_deg=0.5 * (surfaces["left_wing_flap"] - surfaces["right_wing_flap"]),
-        rudder_deg=surfaces["rudder"],
-        surfaces=tuple(surfaces.items()),
-        side_force_g=sim.get("CY") * sim.get("qbar_area") / (sim.get("mass") * sim.get("gravity")),
-    )
+    return _result_held(sim, float(x[0]), float(x[1]), surfaces_of(x), speedbrake_deg, gear_down, worst)

@@ -59,7 +59,8 @@ failed and how (``kind`` one of flightctl.vehicle.surfaces.FAULT_KINDS):
                          "feedback" (the default): its column of Bs is left out, so the other six
                          meet the whole demand and the held surface's moment reaches the autopilot
                          as a disturbance, taken out by its feedback (the SMC/SMDO's observers, the
-                         PID's integrators) as it is without detection;
+                         PID's integrators) as it is without detection (``achieved_coeffs`` and the
+                         residual are then the six's);
                          "model": its moment Bs_i (x_i - x0_i) enters the balance and the other
                          surfaces make up the rest at once. Bs_i is the slope at x0 (exact over
                          NASA's first 15-deg segment), so far from x0 that feed-forward is wrong by
