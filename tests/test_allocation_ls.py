@@ -286,6 +286,51 @@ def test_active_set_solver_matches_scipy_bvls(em, one_sided):
     assert agree >= 110  # the moments agree with bvls's in almost every case
 
 
+def test_warm_start_reaches_the_cold_start_optimum_with_fewer_solves(em, monkeypatch):
+    """Reference: the same allocation solved from a cold start (a fresh allocator given the same
+    previous command). A smooth 60-Hz command history with the rate limits binding: the warm-started
+    allocator's commands agree with the cold solution to the KKT tolerance's 0.02 deg (the
+    module docstring) on every step, with the same objective to 1e-7, and take at most half of the
+    cold start's Cholesky solves."""
+    import flightctl.control.allocation.constrained as con
+
+    solves = [0]
+    chol = con._chol_solve
+
+    def counting(a, r):
+        solves[0] += 1
+        return chol(a, r)
+
+    monkeypatch.setattr(con, "_chol_solve", counting)
+    warm = ConstrainedAllocator(em)
+    warm.set_dt(1.0 / 60.0)
+    n_warm = n_cold = 0
+    worst = 0.0
+    for k in range(300):
+        t = k / 60.0
+        cond = (0.7 - 0.1 * t, 8.0 + 4.0 * math.sin(0.7 * t), 250.0)
+        cmd = (6.0 * math.sin(1.3 * t), 12.0 * math.sin(2.9 * t), 4.0 * math.cos(2.1 * t), 20.0 + 10.0 * math.sin(0.4 * t))
+        prev = None if k == 0 else list(warm.result.commands_deg)
+        cold = ConstrainedAllocator(em)
+        cold.reset(prev)
+        cold.set_dt(1.0 / 60.0)
+        cold.set_condition(*cond)
+        s0 = solves[0]
+        xc = list(cold.allocate(*cmd).commands_deg)
+        n_cold += solves[0] - s0
+        warm.set_condition(*cond)
+        s0 = solves[0]
+        xw = list(warm.allocate(*cmd).commands_deg)
+        n_warm += solves[0] - s0
+        assert warm.sides == cold.sides, k
+        worst = max(worst, max(abs(a - b) for a, b in zip(xw, xc)))
+        bs = _bs(em, cond[:2], cmd[3], cold.sides)
+        fw, fc = (_objective(em, cmd[3], cold.demand_coeffs, bs, x) for x in (xw, xc))
+        assert abs(fw - fc) <= 1e-7, k  # KKT_TOL (1e-6) times 0.02 deg, with margin
+    assert worst <= 0.02
+    assert n_warm <= 0.5 * n_cold, (n_warm, n_cold)
+
+
 # ------------------------------------------------------------------------ vs JSBSim
 @pytest.mark.parametrize("mach,alpha,sb,h", [(0.6, 6.0, 30.0, 20000.0), (0.6, 6.0, 0.0, 20000.0),
                                              (0.9, 4.0, 45.0, 25000.0), (1.6, 12.0, 15.0, 40000.0)])

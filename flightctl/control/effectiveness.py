@@ -44,6 +44,8 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 from flightctl.control.allocation.mixer import speedbrake_flaps
 
 DATA_PATH = Path(__file__).resolve().parent / "data" / "hl20_effectiveness.json"
@@ -121,11 +123,17 @@ class EffectivenessModel:
                 raise ValueError(f"{p}: grid point {i} has {len(r)} values, expected {_NREC}")
             recs.append(tuple(float(x) for x in r))
         self._recs = tuple(recs)
+        self._alloc_block = np.array([r[_SURF:_CNP] for r in recs])  # allocation_coeffs' columns
 
     # ----------------------------------------------------------- interpolation
     def _corners(self, mach: float, alpha_deg: float, sb_deg: float) -> list[tuple[float, tuple]]:
         """The grid records around a condition with their trilinear weights (the zero weights left
         out), in a fixed order: every lookup at that condition sums them in this order."""
+        recs = self._recs
+        return [(w, recs[i]) for w, i in self._corners_indexed(mach, alpha_deg, sb_deg)]
+
+    def _corners_indexed(self, mach: float, alpha_deg: float, sb_deg: float) -> list[tuple[float, int]]:
+        """As _corners, with the grid point's index in place of its record."""
         if mach != mach or alpha_deg != alpha_deg or sb_deg != sb_deg:
             raise ValueError(f"effectiveness: non-finite condition mach={mach}, alpha_deg={alpha_deg}, "
                              f"speedbrake_deg={sb_deg}")
@@ -133,7 +141,6 @@ class EffectivenessModel:
         ia, wa = _locate(self.alpha_bp, alpha_deg)
         isb, ws = _locate(self.sb_bp, sb_deg)
         s0, s1, _ = self._strides
-        recs = self._recs
         out = []
         for dm, fm in ((0, 1.0 - wm), (1, wm)):
             if fm == 0.0:
@@ -146,7 +153,7 @@ class EffectivenessModel:
                 for ds, fs in ((0, 1.0 - ws), (1, ws)):
                     w = fmfa * fs
                     if w != 0.0:
-                        out.append((w, recs[base + ds]))
+                        out.append((w, base + ds))
         return out
 
     @staticmethod
@@ -217,6 +224,21 @@ class EffectivenessModel:
         v = self._interp(mach, alpha_deg, speedbrake_deg, _VIRT_UP, 18)
         return (((v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8])),
                 ((v[9], v[10], v[11]), (v[12], v[13], v[14]), (v[15], v[16], v[17])))
+
+    def allocation_coeffs(self, mach: float, alpha_deg: float, speedbrake_deg: float) -> tuple:
+        """(surface, surface_up, surface_down, virtual_up, virtual_down) from one look-up of the grid:
+        the numbers of surface_coeffs, surface_coeffs_sided and virtual_coeffs_sided at this
+        condition, bit for bit (the constrained allocator's passes all read these)."""
+        # The corners' rows weighted and summed in the corners' order, element by element as _sum
+        # does (IEEE products and sums, so the same numbers), 90 values at once.
+        rows = self._alloc_block
+        out = None
+        for w, rec in self._corners_indexed(mach, alpha_deg, speedbrake_deg):
+            out = 0.0 + w * rows[rec] if out is None else out + w * rows[rec]
+        v = out.tolist()
+        s = tuple(tuple(v[i:i + 7]) for i in range(0, 63, 7))
+        w = tuple(tuple(v[i:i + 3]) for i in range(_VIRT_UP - _SURF, _CNP - _SURF, 3))
+        return s[0:3], s[3:6], s[6:9], w[0:3], w[3:6]
 
     def virtual_coeffs(self, mach: float, alpha_deg: float, speedbrake_deg: float) -> tuple:
         """3x3 d(Cl, Cm_cg, Cn_cg)/d(virtual deg) through NasaMixer; columns (roll, pitch, yaw)."""

@@ -37,9 +37,16 @@ the central differences). The seven deflections x solve the bounded least-square
                previous command (no rate bound before the first command after reset() - unless reset(commands_deg)
                gave one - or without set_dt).
 Solved by a small primal active-set method on the 7x7 normal equations (``box_qp``, plain Python
-floats, Cholesky per iteration, no numpy per step); tests/test_allocation_ls.py checks it against
+floats, Cholesky per iteration); tests/test_allocation_ls.py checks it against
 scipy.optimize.lsq_linear (method "bvls") on the stacked least-squares form. A surface whose bounds
-coincide (rate limit 0) is held there.
+coincide (rate limit 0) is held there. Each pass is warm-started: pass 1 from the last
+allocation's pass 1 (which bounds held which surfaces, the free ones from where they were), the
+sided passes from the last allocation's final pass (a surface whose side changed since then
+starts free at x0), a re-solve after a flip from the pass before it. At 60 Hz the active set
+rarely changes between allocations, so most passes take one Cholesky solve instead of 4-10 from
+a cold start. The optimum is the same; where a multiplier is within KKT_TOL of zero (a surface
+on a bound the objective barely cares about) the cold and warm paths can stop on different,
+equally optimal sets, up to about 0.01 deg apart (KKT_TOL over the weakest diagonal of H).
 
 A surface is reported saturated when its solution sits on a position or rate bound that binds, i.e.
 the objective's gradient points out of the box there (KKT multiplier above KKT_TOL); the cuts at x0
@@ -72,12 +79,15 @@ failed and how (``kind`` one of flightctl.vehicle.surfaces.FAULT_KINDS):
   rate_limit             its rate bound ``value`` deg/s instead of 30.
 A surface without a failure is allocated exactly as before (the arithmetic is unchanged).
 
-Cost (CPython, random commands): about 0.1 ms per call with one pass, 0.3-0.4 ms with the one-sided passes.
+Cost (CPython): about 0.1 ms per call with one pass; with the one-sided passes, replaying the
+allocations of a whole jam-lower-body-flap flight, 0.33 ms per call against 0.87 ms cold (0.4.1).
+Random, unrelated commands give the warm start nothing: 0.3-0.4 ms.
 """
 
 from __future__ import annotations
 
 import math
+from operator import mul
 
 from flightctl.control.allocation.mixer import VIRTUAL_LIMIT_DEG, AllocationResult, speedbrake_flaps
 from flightctl.vehicle.surfaces import FAULT_KINDS, HELD_FAULT_KINDS, LIMITS_DEG
@@ -129,6 +139,8 @@ class ConstrainedAllocator:
         previous command the first rate limit starts from (e.g. the trimmed surfaces)."""
         self.result = AllocationResult([0.0] * 7, [False] * 7)
         self._prev: list[float] | None = None
+        self._warm = None
+        self._warm_sided = None
         if commands_deg is not None:
             if len(commands_deg) != 7:
                 raise ValueError(f"reset: commands_deg has {len(commands_deg)} values, expected 7 (SURFACE_ORDER)")
@@ -195,23 +207,34 @@ class ConstrainedAllocator:
         least-squares cost. ``sides`` None: central slopes, full bounds (pass 1); else a +1/-1 per
         surface: that side's one-sided slope and the bounds cut at x0 on that side (pass 2).
         Exposed for tests and analysis."""
+        v, sb, look = self._condition(pitch_deg, roll_deg, yaw_deg, speedbrake_deg)
+        return self._problem(v, sb, look, self._demand(v, sb, look), sides)
+
+    def _condition(self, pitch_deg: float, roll_deg: float, yaw_deg: float, speedbrake_deg: float):
+        """The clamped virtual commands (roll, pitch, yaw), the clamped speedbrake and the onboard
+        tables at this condition, looked up once for every pass of an allocation."""
         if self.mach is None:
             raise ValueError("ConstrainedAllocator.allocate: call set_condition(mach, alpha_deg, qbar_psf) first")
         lim = VIRTUAL_LIMIT_DEG
         v = (_clamp(roll_deg, -lim, lim), _clamp(pitch_deg, -lim, lim), _clamp(yaw_deg, -lim, lim))
         sb = _clamp(speedbrake_deg, 0.0, 60.0)
-        m = self.model
+        return v, sb, self.model.allocation_coeffs(self.mach, self.alpha_deg, sb)
+
+    def _demand(self, v, sb: float, look) -> tuple:
+        """The moment-coefficient demand of the virtual commands v through the mixer."""
         if self.one_sided:
-            up, dn = m.virtual_coeffs_sided(self.mach, self.alpha_deg, sb)
-            cols = tuple(up if x >= 0.0 else dn for x in v)
-            demand = tuple(sum(cols[j][i][j] * v[j] for j in range(3)) for i in range(3))
-        else:
-            bv = m.virtual_coeffs(self.mach, self.alpha_deg, sb)
-            demand = tuple(bv[i][0] * v[0] + bv[i][1] * v[1] + bv[i][2] * v[2] for i in range(3))
+            up, dn = look[3], look[4]
+            c0, c1, c2 = (up if x >= 0.0 else dn for x in v)
+            v0, v1, v2 = v
+            return tuple(0.0 + c0[i][0] * v0 + c1[i][1] * v1 + c2[i][2] * v2 for i in range(3))
+        bv = self.model.virtual_coeffs(self.mach, self.alpha_deg, sb)
+        return tuple(bv[i][0] * v[0] + bv[i][1] * v[1] + bv[i][2] * v[2] for i in range(3))
+
+    def _problem(self, v, sb, look, demand, sides):
         if sides is None:
-            bs = m.surface_coeffs(self.mach, self.alpha_deg, sb)
+            bs = look[0]
         else:
-            up, dn = m.surface_coeffs_sided(self.mach, self.alpha_deg, sb)
+            up, dn = look[1], look[2]
             bs = tuple(tuple(up[r][c] if sides[c] > 0 else dn[r][c] for c in range(7)) for r in range(3))
         if self._scaled:  # a loss of effectiveness: that surface's column scaled
             eff = self.effectiveness
@@ -231,15 +254,20 @@ class ConstrainedAllocator:
         # (the speedbrake row's target is 0 in u because x0 already opens the lower flaps by SB).
         b0, b1, b2 = bs
         w0, w1, w2 = w
-        h = [[w0 * b0[r] * b0[c] + w1 * b1[r] * b1[c] + w2 * b2[r] * b2[c] for c in range(7)] for r in range(7)]
+        h = []
+        for r in range(7):
+            a0, a1, a2 = w0 * b0[r], w1 * b1[r], w2 * b2[r]
+            h.append([a0 * b0[c] + a1 * b1[c] + a2 * b2[c] for c in range(7)])
         q = 0.25 * W_SB * W_SB
         h[LL][LL] += q
         h[LR][LR] += q
         h[LL][LR] += q
         h[LR][LL] += q
+        reg = W_REG * W_REG
         for r in range(7):
-            h[r][r] += W_REG * W_REG
-        g = [w0 * demand[0] * b0[c] + w1 * demand[1] * b1[c] + w2 * demand[2] * b2[c] for c in range(7)]
+            h[r][r] += reg
+        d0, d1, d2 = w0 * demand[0], w1 * demand[1], w2 * demand[2]
+        g = [d0 * b0[c] + d1 * b1[c] + d2 * b2[c] for c in range(7)]
         lo_u, hi_u = [0.0] * 7, [0.0] * 7
         prev = self._prev if self.dt_s is not None else None
         step = self.rate_limit_dps * self.dt_s if prev is not None else 0.0
@@ -262,8 +290,11 @@ class ConstrainedAllocator:
         return h, g, lo_u, hi_u, x0, demand, bs
 
     def allocate(self, pitch_deg: float, roll_deg: float, yaw_deg: float, speedbrake_deg: float) -> AllocationResult:
-        h, g, lo_u, hi_u, x0, demand, bs = self.problem(pitch_deg, roll_deg, yaw_deg, speedbrake_deg)
-        u, binding = box_qp(h, g, lo_u, hi_u)
+        v, sb, look = self._condition(pitch_deg, roll_deg, yaw_deg, speedbrake_deg)
+        demand = self._demand(v, sb, look)
+        h, g, lo_u, hi_u, x0, demand, bs = self._problem(v, sb, look, demand, None)
+        u, binding, state = _box_qp(h, g, lo_u, hi_u, 100, self._warm)
+        self._warm = (u, state)
         self.sides = None
         if self.one_sided:
             lo_r, hi_r = lo_u, hi_u  # the real (position and rate) bounds
@@ -272,16 +303,31 @@ class ConstrainedAllocator:
             # held at x0 by that cut with a binding multiplier wants the other side: flip it and
             # solve again (at most two more passes).
             sides = [1 if u[i] > 0.0 or (u[i] == 0.0 and hi_u[i] > 0.0) else -1 for i in range(7)]
+            # Warm start: the last allocation's final pass, a surface whose side changed since
+            # free from x0 (pass 1's solution before the first sided allocation).
+            ws = self._warm_sided
+            if ws is None:
+                start = (u, state)
+            else:
+                u_s, st_s = list(ws[1]), list(ws[2])
+                for i in range(7):
+                    if ws[0][i] != sides[i]:
+                        u_s[i], st_s[i] = 0.0, 0
+                start = (u_s, st_s)
             for n_pass in range(3):
-                h, g, lo_u, hi_u, x0, demand, bs = self.problem(pitch_deg, roll_deg, yaw_deg, speedbrake_deg, sides)
-                u, binding = box_qp(h, g, lo_u, hi_u)
+                h, g, lo_u, hi_u, x0, demand, bs = self._problem(v, sb, look, demand, sides)
+                u, binding, state = _box_qp(h, g, lo_u, hi_u, 100, start)
                 real = [u[i] <= lo_r[i] + 1e-9 or u[i] >= hi_r[i] - 1e-9 for i in range(7)]
                 flip = [binding[i] and not real[i] and abs(u[i]) <= 1e-9 for i in range(7)]
                 if not any(flip) or n_pass == 2:
                     break
+                state = list(state)
                 for i in range(7):
                     if flip[i]:
                         sides[i] = -sides[i]
+                        state[i] = 0  # at x0, now free to move to its other side
+                start = (u, state)
+            self._warm_sided = (list(sides), u, state)
             # Report only real limits as saturation.
             binding = [binding[i] and real[i] for i in range(7)]
             self.sides = tuple(sides)
@@ -333,32 +379,55 @@ def _chol_solve(a: list[list[float]], r: list[float]) -> list[float]:
     return x
 
 
-def box_qp(h, g, lo, hi, max_iter: int = 100) -> tuple[list[float], list[bool]]:
+def box_qp(h, g, lo, hi, max_iter: int = 100, start=None) -> tuple[list[float], list[bool]]:
+    """min u'Hu - 2 g'u subject to lo <= u <= hi (H symmetric positive definite): (u, binding) of
+    :func:`_box_qp`, which says how."""
+    u, binding, _ = _box_qp(h, g, lo, hi, max_iter, start)
+    return u, binding
+
+
+def _box_qp(h, g, lo, hi, max_iter: int = 100, start=None) -> tuple[list[float], list[bool], list[int]]:
     """min u'Hu - 2 g'u subject to lo <= u <= hi, H symmetric positive definite (small, lists).
 
-    Primal active-set method started at the clamp of u = 0: solve for the free variables with the
+    Primal active-set method started at the clamp of u = 0, or at ``start`` = (u0, state0) (a warm
+    start: state0[i] -1/+1 holds u_i at lo_i/hi_i, 0 starts it free at u0_i clamped into the box;
+    a fixed variable, lo == hi, is held whatever state0 says): solve for the free variables with the
     others held on their bounds; if the step leaves the box, move to the first bound hit and hold
     that variable there; otherwise release the held variable whose multiplier has the wrong sign
     (the largest violation first); stop when none does. Variables with lo == hi stay held.
-    Returns (u, binding): binding[i] when u_i is on a bound with a multiplier above KKT_TOL (the
-    objective would decrease by leaving the box there).
+    Returns (u, binding, state): binding[i] when u_i is on a bound with a multiplier above KKT_TOL
+    (the objective would decrease by leaving the box there); state the final active set, a warm
+    start for the next, similar problem.
     """
     n = len(g)
     u = [0.0] * n
     state = [0] * n  # -1 held at lo, +1 held at hi, 0 free
     fixed = [False] * n
-    for i in range(n):
-        if hi[i] - lo[i] <= 1e-12:
-            u[i], state[i], fixed[i] = lo[i], -1, True
-        elif lo[i] >= 0.0:
-            u[i], state[i] = lo[i], -1
-        elif hi[i] <= 0.0:
-            u[i], state[i] = hi[i], 1
+    if start is None:
+        for i in range(n):
+            if hi[i] - lo[i] <= 1e-12:
+                u[i], state[i], fixed[i] = lo[i], -1, True
+            elif lo[i] >= 0.0:
+                u[i], state[i] = lo[i], -1
+            elif hi[i] <= 0.0:
+                u[i], state[i] = hi[i], 1
+    else:
+        u0, st0 = start
+        for i in range(n):
+            if hi[i] - lo[i] <= 1e-12:
+                u[i], state[i], fixed[i] = lo[i], -1, True
+            elif st0[i] < 0:
+                u[i], state[i] = lo[i], -1
+            elif st0[i] > 0:
+                u[i], state[i] = hi[i], 1
+            else:
+                u[i] = _clamp(u0[i], lo[i], hi[i])
     for _ in range(max_iter):
         free = [i for i in range(n) if state[i] == 0]
         if free:
             held = [j for j in range(n) if state[j] != 0]
-            rhs = [g[i] - sum(h[i][j] * u[j] for j in held) for i in free]
+            uh = [u[j] for j in held]
+            rhs = [g[i] - sum(map(mul, [h[i][j] for j in held], uh)) for i in free]
             p = _chol_solve([[h[i][j] for j in free] for i in free], rhs)
             alpha, block, side = 1.0, -1, 0
             for k, i in enumerate(free):
@@ -384,7 +453,7 @@ def box_qp(h, g, lo, hi, max_iter: int = 100) -> tuple[list[float], list[bool]]:
         for i in range(n):
             if state[i] == 0 or fixed[i]:
                 continue
-            grad = sum(h[i][j] * u[j] for j in range(n)) - g[i]
+            grad = sum(map(mul, h[i], u)) - g[i]
             viol = -grad if state[i] < 0 else grad  # held at lo needs grad >= 0, at hi grad <= 0
             if viol > worst:
                 worst, release = viol, i
@@ -394,6 +463,6 @@ def box_qp(h, g, lo, hi, max_iter: int = 100) -> tuple[list[float], list[bool]]:
     binding = [False] * n
     for i in range(n):
         if state[i] != 0:
-            grad = sum(h[i][j] * u[j] for j in range(n)) - g[i]
+            grad = sum(map(mul, h[i], u)) - g[i]
             binding[i] = (grad > KKT_TOL) if state[i] < 0 else (grad < -KKT_TOL)
-    return u, binding
+    return u, binding, state
