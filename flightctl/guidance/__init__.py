@@ -21,12 +21,16 @@ Phases (GuidanceCommand.phase indexes PHASE_NAMES):
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from flightctl.guidance import profiles
 from flightctl.guidance.autoland import AutolandGuidance
 from flightctl.guidance.taem import PH_PREFINAL, TaemGuidance
 from flightctl.guidance.wind_estimate import WindEstimator
 from flightctl.core.state import GuidanceCommand, VehicleState
+from flightctl.vehicle.surfaces import HELD_FAULT_KINDS, LIMITS_DEG, SURFACE_ORDER
+
+_BODY_FLAPS = tuple(i for i, name in enumerate(SURFACE_ORDER) if name.endswith("body_flap"))
 
 PHASE_NAMES = [
     "S_TURN",
@@ -83,6 +87,26 @@ class Guidance:
             # a flight that starts on the approach (inside the A/L windows) starts in A/L
             if self._al_ready(state):
                 self.phase = _AL_FIRST_PHASE
+
+    def set_failure(self, index: int, kind: str, value: float) -> str | None:
+        """A detected actuator fault (the flight software's detection signal, as the constrained
+        allocator gets it: surface ``index`` in SURFACE_ORDER, ``kind``, the kind's value). A body
+        flap held (jam, hardover, float) JAM_STEEP_DEG or more from flush, detected before the
+        heading alignment, puts the TAEM in its fault mode (TaemGuidance.fault_mode) and the
+        approach on GAMMA_OGS_JAM_DEG through the same aim point; anything else changes nothing.
+        Returns what was done (for the event log), or None."""
+        if index not in _BODY_FLAPS or kind not in HELD_FAULT_KINDS:
+            return None
+        lo, hi = LIMITS_DEG[index]
+        pos = value if kind == "jam" else (hi if value > 0 else lo) if kind == "hardover" else 0.0
+        if abs(pos) < profiles.JAM_STEEP_DEG or self.phase >= _AL_FIRST_PHASE:
+            return None
+        gam = profiles.GAMMA_OGS_JAM_DEG
+        if not self.taem.fault_mode(gam):
+            return None
+        self.al.geom = replace(self.al.geom, gamma_ogs_deg=gam)
+        return (f"{SURFACE_ORDER[index]} held at {pos:+.1f} deg: HAC exit at {self.taem.x_exit:.0f} ft, "
+                f"the {self.taem.drtg_ft:.0f} ft of track it saves kept as energy, {gam:g}-deg outer glideslope")
 
     def needs_update(self, t_s: float) -> bool:
         """True when a new command is due at time t_s (1/rate_hz after the last update)."""

@@ -139,6 +139,16 @@ K_SB_E = 0.002  # deg per ft of energy error
 KI_SB_E = 0.00002  # deg per ft*s
 K_SB_QBAR = 0.5  # deg per psf above QBAR_MAX_PSF
 
+# fault-aware guidance (docs/faults.md): a detected body flap held at JAM_STEEP_DEG or more from
+# flush costs more drag than the speedbrake's margin; detected before the heading alignment, the
+# TAEM moves the HAC exit closer and keeps the longer track's references, and the approach
+# flies the GAMMA_OGS_JAM_DEG glideslope through the same aim point (26 deg: the steepest the
+# preflare allows with R_PREFLARE_FT, where the jammed vehicle's glide holds the OGS speed)
+JAM_STEEP_DEG = 25.0
+GAMMA_OGS_JAM_DEG = 26.0
+DX_EXIT_FAULT_FT = 20000.0  # the HAC exit's move toward the runway in the fault mode (nominal exit -> X_HAC_EXIT_FAULT_MIN_FT)
+X_HAC_EXIT_FAULT_MIN_FT = -18000.0  # ... never closer than this (the 26-deg line 5,600 ft above it)
+
 STURN_MIN_RTG_FT = 120000.0
 HAC_SIDE_DEFICIT_WEIGHT = 2.0  # HAC side choice: an energy deficit counts twice an excess (excess can be dissipated)
 STURN_EXIT_FRACTION = 0.3

@@ -53,6 +53,8 @@ class TaemGuidance:
     def reset(self) -> None:
         self.x_exit = self.x_exit_nom
         self.mep = False
+        self.drtg_ft = 0.0  # fault mode: the predicted track its HAC move saved, kept in the references
+        self.gamma_final_deg = None  # fault mode: the final's steeper glideslope (None: the profile's)
         self.side = self.forced_side or 0
         self.phase = PH_ACQ
         self.turn_deg = 0.0
@@ -68,10 +70,36 @@ class TaemGuidance:
         self.h_ref_ft = 0.0
         self.t_prev = None
         self.q_prev = None
+        self._xy = None  # the last step's position (x_rwy_ft, y_rwy_ft), for fault_mode
 
     @property
     def center(self) -> tuple[float, float]:
         return self.x_exit, self.side * self.rf
+
+    def fault_mode(self, gamma_final_deg: float) -> bool:
+        """A detected fault that costs glide (a body flap held far out): the HAC exit moves
+        DX_EXIT_FAULT_FT toward the runway (never closer than X_HAC_EXIT_FAULT_MIN_FT), and the
+        references keep the longer track, E_nom(rtg + drtg) and h_ref(rtg + drtg) with drtg the
+        predicted ground track the move saved from where the vehicle is (energy in hand, not a
+        reason to open the speedbrake; the references are continuous at the move), the final's
+        altitude reference no higher than the glideslope of ``gamma_final_deg`` through the same
+        aim point. Only in the acquisition or the S-turn (the HAC cannot move under the vehicle),
+        once, and only if the move saves track; returns whether it was taken."""
+        x_new = min(self.x_exit + pr.DX_EXIT_FAULT_FT, pr.X_HAC_EXIT_FAULT_MIN_FT)
+        if (self.phase not in (PH_ACQ, PH_STURN) or self.gamma_final_deg is not None or not x_new > self.x_exit
+                or self._xy is None or self.side == 0):
+            return False
+        x, y = self._xy
+        rtg_old = self.predicted_rtg(x, y, self.side)[0]
+        x_old, self.x_exit = self.x_exit, x_new
+        saved = rtg_old - self.predicted_rtg(x, y, self.side)[0]
+        if not saved > 0.0:
+            self.x_exit = x_old
+            return False
+        self.mep = True
+        self.drtg_ft = saved
+        self.gamma_final_deg = float(gamma_final_deg)
+        return True
 
     def predicted_rtg(self, x: float, y: float, side: int) -> tuple[float, geo.HacTangent]:
         t = geo.hac_tangent(x, y, self.x_exit, side * self.rf, side, self.rf, self.k)
@@ -139,6 +167,7 @@ class TaemGuidance:
         if self.side == 0:
             self.side = self.choose_side(s)
         x, y = s.x_rwy_ft, s.y_rwy_ft
+        self._xy = (x, y)
         vx, vy = s.vx_rwy_fps, s.vy_rwy_fps
         vg = max(math.hypot(vx, vy), 1.0)
         track = math.degrees(math.atan2(vy, vx))
@@ -152,7 +181,7 @@ class TaemGuidance:
             self.rtg_ft = rtg
             self.turn_deg = tan.turn_deg
             self.de_wind_ft = self.wind_energy_ft(rtg, tan.turn_deg, tan.psi_t_deg)
-            de = energy - pr.energy_nominal_ft(rtg) - self.de_wind_ft
+            de = energy - pr.energy_nominal_ft(rtg + self.drtg_ft) - self.de_wind_ft
             if (self.phase == PH_ACQ and not self.mep and s.mach < pr.MACH_SB_CLOSED
                     and (de < -pr.E_MEP_FT or (de < -pr.E_MEP_FLOOR_FT and self.sb_cmd <= pr.SB_DRAG_FLOOR_DEG))
                     and pr.X_HAC_EXIT_MEP_FT > self.x_exit):
@@ -170,12 +199,12 @@ class TaemGuidance:
             herr = geo.wrap180(tan.psi_t_deg - track)
             d_c = math.hypot(x - xc, y - yc)
             if self.phase == PH_ACQ:
-                if de > pr.energy_sturn_delta_ft(rtg) and rtg > pr.STURN_MIN_RTG_FT and tan.turn_deg < 300.0:
+                if de > pr.energy_sturn_delta_ft(rtg + self.drtg_ft) and rtg > pr.STURN_MIN_RTG_FT and tan.turn_deg < 300.0:
                     self.phase = PH_STURN
                     self.sturn_dir = -1 if herr > 0 else 1
                     if abs(herr) < 5.0:
                         self.sturn_dir = -side
-            elif de < pr.STURN_EXIT_FRACTION * pr.energy_sturn_delta_ft(rtg) or rtg < pr.STURN_MIN_RTG_FT:
+            elif de < pr.STURN_EXIT_FRACTION * pr.energy_sturn_delta_ft(rtg + self.drtg_ft) or rtg < pr.STURN_MIN_RTG_FT:
                 self.phase = PH_ACQ
             if self.phase == PH_STURN:
                 phi = self.sturn_dir * pr.PHI_MAX_STURN_DEG
@@ -220,7 +249,12 @@ class TaemGuidance:
 
         # ---------------------------------------------------------------- vertical
         rtg = self.rtg_ft
-        h_ref, dhdr = pr.altitude_reference(rtg)
+        h_ref, dhdr = pr.altitude_reference(rtg + self.drtg_ft)
+        if self.gamma_final_deg is not None:
+            t = math.tan(math.radians(self.gamma_final_deg))
+            h_gs = (rtg + pr.X_AIM_OGS_FT) * t  # the steeper glideslope through the aim point
+            if h_gs < h_ref:
+                h_ref, dhdr = h_gs, t
         self.h_ref_ft = h_ref
         hdot_ref = -dhdr * vg
         # the altitude error is bounded: a vehicle far above the profile (high energy close in) comes
@@ -255,7 +289,7 @@ class TaemGuidance:
         nz = _clamp(nz_eq + dnz, pr.NZ_MIN_G, pr.NZ_MAX_G)
 
         # -------------------------------------------------------------- speedbrake
-        e_nom = pr.energy_nominal_ft(rtg)
+        e_nom = pr.energy_nominal_ft(rtg + self.drtg_ft)
         self.e_ref_ft = e_nom + self.de_wind_ft
         de = energy - e_nom - self.de_wind_ft
         self.e_err_ft = de

@@ -3,6 +3,7 @@ the phase events and the gear command."""
 
 from __future__ import annotations
 
+from flightctl.flight.events import RECONFIGURED
 from flightctl.flight.parts.base import FlightContext
 
 
@@ -48,6 +49,8 @@ class GuidancePart:
         g = self.guidance
         self._needs_update = getattr(g, "needs_update", None)
         g.reset(ctx.meas)
+        self._set_failure = getattr(g, "set_failure", None)
+        self.n_failures = 0  # detected faults passed on to the guidance so far
         ctx.gcmd = g.step(ctx.meas)
         self.last_phase = ctx.gcmd.phase
         ctx.event(0.0, "phase", f"phase {self.phase_names[self.last_phase]}")
@@ -57,6 +60,14 @@ class GuidancePart:
 
     def step(self, k: int) -> int:
         ctx = self.ctx
+        if len(ctx.failures) != self.n_failures:
+            new = ctx.failures[self.n_failures:]
+            self.n_failures = len(ctx.failures)
+            if self._set_failure is not None:
+                for f in new:
+                    what = self._set_failure(*f)
+                    if what:
+                        ctx.event(k / ctx.rate_hz, RECONFIGURED, f"guidance reconfigured: {what}")
         gcmd = ctx.gcmd = self.guidance.step(ctx.meas)
         if gcmd.phase != self.last_phase:
             ctx.event(k / ctx.rate_hz, "phase", f"phase {self.phase_names[gcmd.phase]}")
