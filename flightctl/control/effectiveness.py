@@ -226,9 +226,10 @@ class EffectivenessModel:
                 ((v[9], v[10], v[11]), (v[12], v[13], v[14]), (v[15], v[16], v[17])))
 
     def allocation_coeffs(self, mach: float, alpha_deg: float, speedbrake_deg: float) -> tuple:
-        """(surface, surface_up, surface_down, virtual_up, virtual_down) from one look-up of the grid:
-        the numbers of surface_coeffs, surface_coeffs_sided and virtual_coeffs_sided at this
-        condition, bit for bit (the constrained allocator's passes all read these)."""
+        """(surface, surface_up, surface_down, virtual_up, virtual_down, virtual) from one look-up of
+        the grid: the numbers of surface_coeffs, surface_coeffs_sided, virtual_coeffs_sided and
+        virtual_coeffs at this condition, bit for bit (the constrained allocator's passes all read
+        these)."""
         # The corners' rows weighted and summed in the corners' order, element by element as _sum
         # does (IEEE products and sums, so the same numbers), 90 values at once.
         rows = self._alloc_block
@@ -237,8 +238,8 @@ class EffectivenessModel:
             out = 0.0 + w * rows[rec] if out is None else out + w * rows[rec]
         v = out.tolist()
         s = tuple(tuple(v[i:i + 7]) for i in range(0, 63, 7))
-        w = tuple(tuple(v[i:i + 3]) for i in range(_VIRT_UP - _SURF, _CNP - _SURF, 3))
-        return s[0:3], s[3:6], s[6:9], w[0:3], w[3:6]
+        w = tuple(tuple(v[i:i + 3]) for i in range(_VIRT - _SURF, _CNP - _SURF, 3))
+        return s[0:3], s[3:6], s[6:9], w[3:6], w[6:9], w[0:3]
 
     def virtual_coeffs(self, mach: float, alpha_deg: float, speedbrake_deg: float) -> tuple:
         """3x3 d(Cl, Cm_cg, Cn_cg)/d(virtual deg) through NasaMixer; columns (roll, pitch, yaw)."""

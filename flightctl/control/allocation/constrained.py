@@ -227,7 +227,7 @@ class ConstrainedAllocator:
             c0, c1, c2 = (up if x >= 0.0 else dn for x in v)
             v0, v1, v2 = v
             return tuple(0.0 + c0[i][0] * v0 + c1[i][1] * v1 + c2[i][2] * v2 for i in range(3))
-        bv = self.model.virtual_coeffs(self.mach, self.alpha_deg, sb)
+        bv = look[5]
         return tuple(bv[i][0] * v[0] + bv[i][1] * v[1] + bv[i][2] * v[2] for i in range(3))
 
     def _problem(self, v, sb, look, demand, sides):
@@ -403,25 +403,19 @@ def _box_qp(h, g, lo, hi, max_iter: int = 100, start=None) -> tuple[list[float],
     u = [0.0] * n
     state = [0] * n  # -1 held at lo, +1 held at hi, 0 free
     fixed = [False] * n
-    if start is None:
-        for i in range(n):
-            if hi[i] - lo[i] <= 1e-12:
-                u[i], state[i], fixed[i] = lo[i], -1, True
-            elif lo[i] >= 0.0:
-                u[i], state[i] = lo[i], -1
-            elif hi[i] <= 0.0:
-                u[i], state[i] = hi[i], 1
+    if start is None:  # cold: u = 0 clamped into the box, a bound it is clamped to holding it
+        u0, st0 = u, [-1 if lo[i] >= 0.0 else 1 if hi[i] <= 0.0 else 0 for i in range(n)]
     else:
         u0, st0 = start
-        for i in range(n):
-            if hi[i] - lo[i] <= 1e-12:
-                u[i], state[i], fixed[i] = lo[i], -1, True
-            elif st0[i] < 0:
-                u[i], state[i] = lo[i], -1
-            elif st0[i] > 0:
-                u[i], state[i] = hi[i], 1
-            else:
-                u[i] = _clamp(u0[i], lo[i], hi[i])
+    for i in range(n):
+        if hi[i] - lo[i] <= 1e-12:
+            u[i], state[i], fixed[i] = lo[i], -1, True
+        elif st0[i] < 0:
+            u[i], state[i] = lo[i], -1
+        elif st0[i] > 0:
+            u[i], state[i] = hi[i], 1
+        else:
+            u[i] = _clamp(u0[i], lo[i], hi[i])
     for _ in range(max_iter):
         free = [i for i in range(n) if state[i] == 0]
         if free:
