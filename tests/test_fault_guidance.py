@@ -117,11 +117,12 @@ def test_the_references_are_the_longer_tracks_and_the_final_no_higher_than_the_s
 
 
 @pytest.mark.parametrize("fault_mode", [True, False])
-def test_a_lower_flap_jammed_at_30_deg_lands_only_with_the_fault_mode(monkeypatch, fault_mode):
+def test_a_lower_flap_jammed_at_30_deg_lands_faster_with_the_fault_mode(monkeypatch, fault_mode):
     """One of the training flights of docs/faults.md (seed 11, the SMC/SMDO, the left lower body flap
     jammed at +30 deg at 120 s, detected 0.5 s later, constrained allocator): with the fault mode it
-    lands inside every limit (197 KEAS, 1.0 ft/s); without it (the threshold out of reach) it
-    arrives slow and hard (164 KEAS, 6.9 ft/s)."""
+    lands inside every limit (197 KEAS, 1.0 ft/s); without it (the threshold out of reach) it arrives
+    slower: in 0.5.0 at 164 KEAS and 6.9 ft/s, outside the limits; from 0.6.0, whose minimum entry
+    point keeps the energy it saves (docs/guidance.md 4), at 177 KEAS and 3.4 ft/s, inside."""
     if not fault_mode:
         monkeypatch.setattr(pr, "JAM_STEEP_DEG", 1e9)
     sc = apply_overrides(load_scenario("jam-lower-body-flap"), ["seed=11", "faults.0.position_deg=30.0",
@@ -131,9 +132,9 @@ def test_a_lower_flap_jammed_at_30_deg_lands_only_with_the_fault_mode(monkeypatc
     assert bool(told) == fault_mode
     td = r.summary["touchdown"]
     assert td is not None
-    assert touchdown_check(td)["all_pass"] == fault_mode, td
+    assert touchdown_check(td)["all_pass"], td
     if fault_mode:
         assert told[0]["t_s"] == pytest.approx(120.5, abs=0.5)  # at the guidance's next update
         assert td["keas_kt"] > 185.0
     else:
-        assert td["keas_kt"] < 170.0
+        assert td["keas_kt"] < 180.0

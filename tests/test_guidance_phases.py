@@ -121,6 +121,27 @@ def test_al_handover_windows_and_forced():
     assert g2.step(s3).phase == 4
 
 
+@pytest.mark.parametrize("headwind_kt", [0.0, 8.0, 20.0, 36.0, -25.0])
+def test_al_handover_steepens_the_outer_glideslope_for_the_estimated_headwind(headwind_kt):
+    # the approach's OGS is chosen at the handover from the wind estimate (profiles.ogs_gamma_for_headwind_deg);
+    # the aim point is the profile's (plus the wind shift), the other segments unchanged
+    g = Guidance(hac_side=1)
+    geom = g.al.geom
+    g.reset(_state())
+    g.phase = g.taem.phase = PH_PREFINAL
+    g.wind.update = lambda s: None  # hold the estimate
+    g.wind.wx_fps = -headwind_kt * 6076.11548556 / 3600.0
+    x = -30000.0
+    s = _state(t=1.0, x=x, y=0.0, h=geom.ogs_height_ft(x), psi=0.0, gam=-geom.gamma_ogs_deg, mach=0.5, keas=300.0)
+    assert g.step(s).phase == 4
+    want = pr.ogs_gamma_for_headwind_deg(headwind_kt)
+    assert g.al.geom.gamma_ogs_deg == want
+    assert (want > pr.GAMMA_OGS_DEG) is (headwind_kt > pr.GAMMA_OGS_HW_MIN_KT)
+    assert g.al.geom.x_aim_ogs_ft == geom.x_aim_ogs_ft and g.al.geom.gamma_igs_deg == geom.gamma_igs_deg
+    if want == pr.GAMMA_OGS_DEG:
+        assert g.al.geom is geom  # no wind beyond the threshold: the very same geometry
+
+
 def test_autoland_segments_gear_and_rollout():
     al = AutolandGuidance()
     g = al.geom
@@ -192,6 +213,42 @@ def test_minimum_entry_point_for_a_deficit_the_speedbrake_cannot_make_up(deficit
     t.step(_acq_state_with_deficit(t, deficit_ft))
     assert t.mep is mep
     assert t.x_exit == (pr.X_HAC_EXIT_MEP_FT if mep else pr.X_HAC_EXIT_FT)
+
+
+def test_minimum_entry_point_keeps_the_track_it_saves_as_energy():
+    # the move saves predicted track; the energy reference keeps it (E_nom(rtg + saved)), so the energy
+    # error is the one before the move (not a surplus for the speedbrake to spend) while the altitude
+    # reference is the shorter track's (before 0.6.0 the error after the move was the deficit less the
+    # saving)
+    t = TaemGuidance(side=1)
+    t.sb_cmd = pr.SB_DRAG_FLOOR_DEG
+    s = _acq_state_with_deficit(t, pr.E_MEP_FLOOR_FT + 500.0)
+    rtg_long, _ = t.predicted_rtg(s.x_rwy_ft, s.y_rwy_ft, t.side)
+    t.step(s)
+    assert t.mep
+    rtg_short, _ = t.predicted_rtg(s.x_rwy_ft, s.y_rwy_ft, t.side)
+    assert rtg_long > rtg_short  # the exit moved 10,000 ft toward the runway (from here: 627 ft less track)
+    assert t.drtg_e_ft == pytest.approx(rtg_long - rtg_short)
+    assert t.rtg_ft == pytest.approx(rtg_short)
+    assert t.e_err_ft == pytest.approx(-(pr.E_MEP_FLOOR_FT + 500.0), abs=1e-6)  # wind None: E_ref = E_nom(rtg + saved)
+    assert t.h_ref_ft == pytest.approx(pr.altitude_reference(rtg_short)[0])
+    t.reset()
+    assert t.drtg_e_ft == 0.0
+
+
+def test_outer_glideslope_for_a_headwind_keeps_the_glide_through_the_air():
+    # tan(g) = tan(20 deg) V / (V - (hw - 10 kt)), V = 307 KEAS at sigma 0.862 = 330.66 kt TAS
+    assert pr.ogs_gamma_for_headwind_deg(-25.0) == pr.GAMMA_OGS_DEG  # a tailwind: the profile's
+    assert pr.ogs_gamma_for_headwind_deg(pr.GAMMA_OGS_HW_MIN_KT) == pr.GAMMA_OGS_DEG
+    v = 307.0 / math.sqrt(0.862)
+    assert v == pytest.approx(330.66, abs=0.01)
+    want = math.degrees(math.atan(math.tan(math.radians(20.0)) * v / (v - 26.0)))
+    assert pr.ogs_gamma_for_headwind_deg(36.0) == pytest.approx(want, abs=1e-12)
+    assert want == pytest.approx(21.56, abs=0.01)
+    # continuous at the threshold, monotonic, capped
+    assert pr.ogs_gamma_for_headwind_deg(pr.GAMMA_OGS_HW_MIN_KT + 1e-6) == pytest.approx(pr.GAMMA_OGS_DEG, abs=1e-6)
+    g = [pr.ogs_gamma_for_headwind_deg(hw) for hw in range(0, 120, 5)]
+    assert g == sorted(g) and g[-1] == pr.GAMMA_OGS_WIND_MAX_DEG
 
 
 def test_no_minimum_entry_point_while_supersonic():

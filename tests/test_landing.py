@@ -67,3 +67,26 @@ def test_pid_nominal_lands_within_every_limit():
     assert r.status == "landed", r.summary["reason"]
     check = touchdown_check(r.summary["touchdown"])
     assert check["all_pass"], {k: v for k, v in check["checks"].items() if not v["pass"]}
+
+
+def test_nominal_approach_keeps_the_profile_glideslope(nominal_smc):
+    """The nominal's 5-kt quartering wind (3.2 kt of headwind) is below the 10-kt headwind threshold: the 20-deg outer
+    glideslope, no minimum entry point, no track kept (docs/guidance.md 3.4a, 4)."""
+    ap = nominal_smc.summary["approach"]
+    assert ap["gamma_ogs_deg"] == 20.0 and ap["energy_track_kept_ft"] == 0.0
+    assert abs(ap["dx_aim_ft"]) < 100.0
+
+
+def test_windshear_flies_the_headwind_glideslope_with_the_energy_kept():
+    """The windshear's 36-kt headwind aloft: the minimum entry point keeps the track it saves as
+    energy, the outer glideslope over the ground is steepened (closed form at 36 kt: 21.6 deg), and
+    the touchdown is inside every limit (held-out seeds 1001-1020: 17 of 20 per autopilot,
+    docs/landing.md)."""
+    r = fly(load_scenario("windshear"), SmcAutopilot())
+    ap = r.summary["approach"]
+    assert ap["energy_track_kept_ft"] > 0.0 and r.summary["hac"]["x_exit_ft"] == -28000.0
+    assert 21.0 < ap["gamma_ogs_deg"] < 21.8
+    assert ap["dv_kt"] == 25.0  # the speed allowance's cap
+    assert r.status == "landed", r.summary["reason"]
+    check = touchdown_check(r.summary["touchdown"])
+    assert check["all_pass"], {k: v for k, v in check["checks"].items() if not v["pass"]}

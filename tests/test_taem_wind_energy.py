@@ -103,7 +103,9 @@ def test_the_flown_reference_is_recorded_in_taem_and_nan_after():
     c = g.step(s)
     t = g.taem
     assert t.de_wind_ft > 0.0  # a 50 ft/s headwind estimated from ground minus air velocity
-    assert c.energy_ref_ft == pr.energy_nominal_ft(t.rtg_ft) + t.de_wind_ft
+    # (this state's deficit takes the minimum entry point: the reference keeps the track it saved)
+    assert t.mep and t.drtg_e_ft > 0.0
+    assert c.energy_ref_ft == pr.energy_nominal_ft(t.rtg_ft + t.drtg_e_ft) + t.de_wind_ft
     assert c.energy_err_ft == pytest.approx(s.h_rwy_ft + s.vtas_fps ** 2 / (2 * G) - c.energy_ref_ft, abs=1e-6)
     # on the outer glideslope (inside the A/L windows): no TAEM reference
     s2 = state(0.5, -20000.0, 0.0, g.al.geom.ogs_height_ft(-20000.0), psi=0.0, v=500.0)

@@ -191,6 +191,13 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     if taem is not None and getattr(taem, "side", 0):
         summary["hac"] = {"x_exit_ft": float(taem.x_exit), "rf_ft": float(taem.rf), "k_ftpdeg2": float(taem.k),
                           "side": int(taem.side)}
+    al = getattr(guid, "al", None)
+    if al is not None and getattr(guid, "phase", 0) >= 4:  # the approach the guidance flew
+        summary["approach"] = {"gamma_ogs_deg": float(al.geom.gamma_ogs_deg),
+                               "x_aim_ogs_ft": float(al.geom.x_aim_ogs_ft + al.dx_aim_ft),
+                               "x_aim_igs_ft": float(al.geom.x_aim_igs_ft + al.dx_aim_ft),
+                               "dx_aim_ft": float(al.dx_aim_ft), "dv_kt": float(al.dv_kt),
+                               "energy_track_kept_ft": float(getattr(taem, "drtg_ft", 0.0) + getattr(taem, "drtg_e_ft", 0.0))}
     result = RunResult(columns=columns, summary=summary, phase_names=list(PHASE_NAMES))
     for p in parts:
         if hasattr(p, "finish"):

@@ -205,7 +205,7 @@ def _check_summary(path: Path, s) -> None:
         for k, v in td.items():
             if not _is_num(v):
                 bad(f"touchdown.{k}", "a number or null")
-    for key in ("metadata", "hac", "metrics"):
+    for key in ("metadata", "hac", "metrics", "approach"):
         if key in s and s[key] is not None and not isinstance(s[key], dict):
             bad(key, "an object")
     hac = s.get("hac") or {}

@@ -144,6 +144,11 @@ class Guidance:
                 gear, dx, dv = self.al.gear_down, self.al.dx_aim_ft, self.al.dv_kt
                 self.al.reset()
                 self.al.gear_down, self.al.dx_aim_ft, self.al.dv_kt = gear, dx, dv
+                if self.taem.gamma_final_deg is None:  # (the fault mode's glideslope stays)
+                    # a headwind steepens the outer glideslope over the ground (profiles)
+                    gam = profiles.ogs_gamma_for_headwind_deg(self.wind.headwind_kt)
+                    if gam != self.al.geom.gamma_ogs_deg:
+                        self.al.geom = replace(self.al.geom, gamma_ogs_deg=gam)
                 self.al.sb_cmd = sb
                 self.al.t_prev = t_prev  # rate limits continue across the handover
                 self.al.dnz = nz - math.cos(math.radians(state.gamma_deg)) / max(

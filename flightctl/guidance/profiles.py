@@ -9,6 +9,7 @@ ground-track length to the runway threshold (straight leg + spiral arc + final).
 from __future__ import annotations
 
 import bisect
+import math
 
 # ------------------------------------------------------------------------- vehicle facts
 WEIGHT_LB = 19100.0
@@ -46,6 +47,14 @@ K_V_HEADWIND = 1.0
 DV_HEADWIND_MAX_KT = 25.0
 H_AIM_FREEZE_FT = 1500.0
 WIND_TAU_S = 5.0
+# ... and a headwind steepens the outer glideslope over the ground (chosen at the A/L handover, same aim
+# point): with the speedbrake shut the vehicle's steady glide through the air is about 20 deg, so a
+# 20-deg line over the ground is flown below the OGS speed in a headwind (36 kt: 310-318 KEAS against
+# the 332 asked, docs/landing.md); the line is steepened to keep GAMMA_OGS_DEG through the air for the
+# headwind beyond GAMMA_OGS_HW_MIN_KT (twice the nominal's steady wind: its 3.2-kt headwind component and
+# light turbulence read up to about 5 kt at the handover), at most GAMMA_OGS_WIND_MAX_DEG
+GAMMA_OGS_HW_MIN_KT = 10.0
+GAMMA_OGS_WIND_MAX_DEG = 24.0
 
 # wind-aware TAEM energy reference (docs/guidance.md 5.1): E_ref(rtg) = E_nom(rtg) + dE_track + dE_speed.
 # dE_track is the extra energy the remaining ground track costs in the estimated wind: along it
@@ -103,6 +112,9 @@ X_HAC_EXIT_FT = -38000.0
 X_HAC_EXIT_MEP_FT = -28000.0  # minimum entry point: HAC exit moved 10,000 ft closer when energy is low
 E_MEP_FT = 6000.0  # energy deficit (below E_nom) in acquisition that selects the minimum entry point
 E_MEP_FLOOR_FT = 1000.0  # ... or this deficit with the speedbrake at its drag floor
+# (the track the move saves is kept in the energy reference, E_nom(rtg + saved): energy in hand for the
+# approach instead of a surplus the speedbrake would spend before the HAC - windshear, seed 13: +1,500 ft
+# after the move, spent with the speedbrake at 17-23 deg, -1,800 ft again at the handover)
 SB_DRAG_FLOOR_DEG = 15.0  # trimmed drag at 250-300 KEAS is the same within 1-3 % from 0 to 15 deg (docs/guidance.md 5.1)
 HAC_CAPTURE_FACTOR = 1.1
 PREFINAL_TURN_DEG = 5.0
@@ -209,6 +221,19 @@ def headwind_speed_allowance_kt(headwind_kt: float) -> float:
     """The A/L speed targets' allowance for an estimated headwind (none for a tailwind), kt."""
     dv = K_V_HEADWIND * headwind_kt
     return 0.0 if dv < 0.0 else min(dv, DV_HEADWIND_MAX_KT)
+
+
+def ogs_gamma_for_headwind_deg(headwind_kt: float) -> float:
+    """The outer glideslope over the ground for an estimated headwind (kt): GAMMA_OGS_DEG up to
+    GAMMA_OGS_HW_MIN_KT of headwind (and in a tailwind), beyond it the angle whose glide through the
+    air is GAMMA_OGS_DEG for the rest, tan(g) = tan(GAMMA_OGS_DEG) V / (V - (hw - GAMMA_OGS_HW_MIN_KT))
+    with V the OGS speed's true airspeed at SIGMA_ALLOWANCE; at most GAMMA_OGS_WIND_MAX_DEG."""
+    dw = headwind_kt - GAMMA_OGS_HW_MIN_KT
+    if dw <= 0.0:
+        return GAMMA_OGS_DEG
+    va = KEAS_OGS_KT / math.sqrt(SIGMA_ALLOWANCE)
+    t = math.tan(math.radians(GAMMA_OGS_DEG)) * va / max(va - dw, 0.5 * va)
+    return min(math.degrees(math.atan(t)), GAMMA_OGS_WIND_MAX_DEG)
 
 
 def energy_sturn_delta_ft(rtg_ft: float) -> float:

@@ -54,6 +54,7 @@ class TaemGuidance:
         self.x_exit = self.x_exit_nom
         self.mep = False
         self.drtg_ft = 0.0  # fault mode: the predicted track its HAC move saved, kept in the references
+        self.drtg_e_ft = 0.0  # minimum entry point: the predicted track its move saved, kept in the energy reference
         self.gamma_final_deg = None  # fault mode: the final's steeper glideslope (None: the profile's)
         self.side = self.forced_side or 0
         self.phase = PH_ACQ
@@ -181,21 +182,26 @@ class TaemGuidance:
             self.rtg_ft = rtg
             self.turn_deg = tan.turn_deg
             self.de_wind_ft = self.wind_energy_ft(rtg, tan.turn_deg, tan.psi_t_deg)
-            de = energy - pr.energy_nominal_ft(rtg + self.drtg_ft) - self.de_wind_ft
+            de = energy - pr.energy_nominal_ft(rtg + self.drtg_ft + self.drtg_e_ft) - self.de_wind_ft
             if (self.phase == PH_ACQ and not self.mep and s.mach < pr.MACH_SB_CLOSED
                     and (de < -pr.E_MEP_FT or (de < -pr.E_MEP_FLOOR_FT and self.sb_cmd <= pr.SB_DRAG_FLOOR_DEG))
                     and pr.X_HAC_EXIT_MEP_FT > self.x_exit):
                 # low energy (judged subsonic, after the uncontrollable supersonic dive): minimum entry
                 # point - the HAC moves toward the runway, shortening the track; a smaller deficit
-                # does it too once the speedbrake is at its drag floor (nothing left to close)
+                # does it too once the speedbrake is at its drag floor (nothing left to close). The
+                # energy reference keeps the longer track, so the saving reaches the approach
                 self.mep = True
                 self.x_exit = pr.X_HAC_EXIT_MEP_FT
                 xc, yc = self.center
+                rtg_old = rtg
                 rtg, tan = self.predicted_rtg(x, y, side)
+                # the track saved stays in the energy reference (not in the altitude reference:
+                # the vehicle flies the shorter track's profile with the energy in hand as speed)
+                self.drtg_e_ft = max(rtg_old - rtg, 0.0)
                 self.rtg_ft = rtg
                 self.turn_deg = tan.turn_deg
                 self.de_wind_ft = self.wind_energy_ft(rtg, tan.turn_deg, tan.psi_t_deg)
-                de = energy - pr.energy_nominal_ft(rtg) - self.de_wind_ft
+                de = energy - pr.energy_nominal_ft(rtg + self.drtg_e_ft) - self.de_wind_ft
             herr = geo.wrap180(tan.psi_t_deg - track)
             d_c = math.hypot(x - xc, y - yc)
             if self.phase == PH_ACQ:
@@ -289,7 +295,7 @@ class TaemGuidance:
         nz = _clamp(nz_eq + dnz, pr.NZ_MIN_G, pr.NZ_MAX_G)
 
         # -------------------------------------------------------------- speedbrake
-        e_nom = pr.energy_nominal_ft(rtg + self.drtg_ft)
+        e_nom = pr.energy_nominal_ft(rtg + self.drtg_ft + self.drtg_e_ft)
         self.e_ref_ft = e_nom + self.de_wind_ft
         de = energy - e_nom - self.de_wind_ft
         self.e_err_ft = de

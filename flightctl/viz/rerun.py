@@ -287,8 +287,8 @@ class ApproachGeometry:
     """Reference geometry drawn in the 3D view (runway frame, ft and deg).
 
     Defaults are the guidance's (flightctl.guidance.profiles): OGS aim point -6500 ft at
-    20.5 deg, IGS aim point +1000 ft at 1.5 deg, spiral HAC R = Rf + k theta^2 with
-    Rf = 13500 ft, k = 0.175 ft/deg^2, exit (tangent to the centreline) at x = -38000 ft.
+    20 deg, IGS aim point +1000 ft at 1.5 deg, spiral HAC R = Rf + k theta^2 with
+    Rf = 13500 ft, k = 0.072 ft/deg^2, exit (tangent to the centreline) at x = -38000 ft.
     ``hac_side``: +1 centre right of the centreline, -1 left, 0 both, None = infer from
     the run (sign of y in the HEADING_ALIGNMENT phase; both sides when not inferable).
     ``hac_center_ft`` (x, y) and ``hac_radius_ft`` override the spiral with a circle.
@@ -511,12 +511,18 @@ def log_scene(rec: "rr.RecordingStream", runway: Runway, geometry: ApproachGeome
                 f"RWY {runway.id.removeprefix('KSC')} threshold"]), static=True)
 
 
-def _hac_geometry(geom: ApproachGeometry, hac: Mapping | None) -> ApproachGeometry:
-    """The geometry with the HAC the guidance flew (``summary["hac"]``: exit, Rf, k, side)."""
-    if not hac:
-        return geom
+def _hac_geometry(geom: ApproachGeometry, hac: Mapping | None, approach: Mapping | None = None) -> ApproachGeometry:
+    """The geometry with the HAC the guidance flew (``summary["hac"]``: exit, Rf, k, side) and, given
+    ``summary["approach"]``, its outer glideslope (angle, and aim point with the wind shift)."""
     from dataclasses import replace
 
+    if approach:
+        gam, aim, aim_i = (approach.get(k) for k in ("gamma_ogs_deg", "x_aim_ogs_ft", "x_aim_igs_ft"))
+        if (isinstance(gam, (int, float)) and 0.0 < gam < 89.0
+                and all(isinstance(a, (int, float)) and math.isfinite(a) for a in (aim, aim_i))):
+            geom = replace(geom, gamma_ogs_deg=float(gam), x_aim_ogs_ft=float(aim), x_aim_igs_ft=float(aim_i))
+    if not hac:
+        return geom
     return replace(geom, hac_x_exit_ft=float(hac.get("x_exit_ft", geom.hac_x_exit_ft)), hac_rf_ft=float(hac.get("rf_ft", geom.hac_rf_ft)),
                    hac_k_ftpdeg2=float(hac.get("k_ftpdeg2", geom.hac_k_ftpdeg2)),
                    hac_side=int(hac["side"]) if hac.get("side") in (-1, 1) else geom.hac_side)
@@ -888,7 +894,7 @@ def log_run(
     bad = [k for k, v in cols.items() if len(v) != n]
     if bad:
         raise ValueError(f"run {name!r}: columns {bad} do not have the length of t_s ({n})")
-    g = _hac_geometry(geometry or ApproachGeometry(), result.summary.get("hac"))
+    g = _hac_geometry(geometry or ApproachGeometry(), result.summary.get("hac"), result.summary.get("approach"))
     tl = Timelines(t_align_s)
     if scene:
         log_scene(rec, rw, g)
