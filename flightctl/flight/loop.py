@@ -91,6 +91,7 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
     the analysis layer's (:func:`flightctl.analysis.metrics.attach_metrics`).
     ``stream_every``: physics steps between two pushes to ``streamer``."""
     from flightctl.guidance import PHASE_NAMES, Guidance
+    from flightctl.guidance.autoland import PH_OGS
 
     cfg = config or FlightConfig()
     rec_cfg = cfg.record_every
@@ -192,7 +193,7 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
         summary["hac"] = {"x_exit_ft": float(taem.x_exit), "rf_ft": float(taem.rf), "k_ftpdeg2": float(taem.k),
                           "side": int(taem.side)}
     al = getattr(guid, "al", None)
-    if al is not None and getattr(guid, "phase", 0) >= 4:  # the approach the guidance flew
+    if al is not None and getattr(guid, "phase", 0) >= PH_OGS:  # the approach the guidance flew
         summary["approach"] = {"gamma_ogs_deg": float(al.geom.gamma_ogs_deg),
                                "x_aim_ogs_ft": float(al.geom.x_aim_ogs_ft + al.dx_aim_ft),
                                "x_aim_igs_ft": float(al.geom.x_aim_igs_ft + al.dx_aim_ft),

@@ -102,6 +102,11 @@ class TaemGuidance:
         self.gamma_final_deg = float(gamma_final_deg)
         return True
 
+    def energy_reference_nominal_ft(self, rtg_ft: float) -> float:
+        """E_nom of the energy reference at range-to-go rtg_ft: at rtg plus the track the HAC moves
+        saved and the references keep (the fault mode's drtg_ft, the minimum entry point's drtg_e_ft)."""
+        return pr.energy_nominal_ft(rtg_ft + self.drtg_ft + self.drtg_e_ft)
+
     def predicted_rtg(self, x: float, y: float, side: int) -> tuple[float, geo.HacTangent]:
         t = geo.hac_tangent(x, y, self.x_exit, side * self.rf, side, self.rf, self.k)
         return t.leg_ft + geo.hac_arc_ft(t.turn_deg, self.rf, self.k) - self.x_exit, t
@@ -182,14 +187,13 @@ class TaemGuidance:
             self.rtg_ft = rtg
             self.turn_deg = tan.turn_deg
             self.de_wind_ft = self.wind_energy_ft(rtg, tan.turn_deg, tan.psi_t_deg)
-            de = energy - pr.energy_nominal_ft(rtg + self.drtg_ft + self.drtg_e_ft) - self.de_wind_ft
+            de = energy - self.energy_reference_nominal_ft(rtg) - self.de_wind_ft
             if (self.phase == PH_ACQ and not self.mep and s.mach < pr.MACH_SB_CLOSED
                     and (de < -pr.E_MEP_FT or (de < -pr.E_MEP_FLOOR_FT and self.sb_cmd <= pr.SB_DRAG_FLOOR_DEG))
                     and pr.X_HAC_EXIT_MEP_FT > self.x_exit):
                 # low energy (judged subsonic, after the uncontrollable supersonic dive): minimum entry
                 # point - the HAC moves toward the runway, shortening the track; a smaller deficit
-                # does it too once the speedbrake is at its drag floor (nothing left to close). The
-                # energy reference keeps the longer track, so the saving reaches the approach
+                # does it too once the speedbrake is at its drag floor (nothing left to close)
                 self.mep = True
                 self.x_exit = pr.X_HAC_EXIT_MEP_FT
                 xc, yc = self.center
@@ -201,7 +205,7 @@ class TaemGuidance:
                 self.rtg_ft = rtg
                 self.turn_deg = tan.turn_deg
                 self.de_wind_ft = self.wind_energy_ft(rtg, tan.turn_deg, tan.psi_t_deg)
-                de = energy - pr.energy_nominal_ft(rtg + self.drtg_e_ft) - self.de_wind_ft
+                de = energy - self.energy_reference_nominal_ft(rtg) - self.de_wind_ft
             herr = geo.wrap180(tan.psi_t_deg - track)
             d_c = math.hypot(x - xc, y - yc)
             if self.phase == PH_ACQ:
@@ -295,7 +299,7 @@ class TaemGuidance:
         nz = _clamp(nz_eq + dnz, pr.NZ_MIN_G, pr.NZ_MAX_G)
 
         # -------------------------------------------------------------- speedbrake
-        e_nom = pr.energy_nominal_ft(rtg + self.drtg_ft + self.drtg_e_ft)
+        e_nom = self.energy_reference_nominal_ft(rtg)
         self.e_ref_ft = e_nom + self.de_wind_ft
         de = energy - e_nom - self.de_wind_ft
         self.e_err_ft = de
