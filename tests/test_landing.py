@@ -90,3 +90,31 @@ def test_windshear_flies_the_headwind_glideslope_with_the_energy_kept():
     assert r.status == "landed", r.summary["reason"]
     check = touchdown_check(r.summary["touchdown"])
     assert check["all_pass"], {k: v for k, v in check["checks"].items() if not v["pass"]}
+
+
+@pytest.mark.parametrize("push", [True, False])
+def test_a_float_in_the_flare_hold_is_pushed_down(monkeypatch, push):
+    """Flight 12 of the body-flap-jam campaign (the left upper body flap jammed at -7.5 deg at 158 s,
+    detected, constrained allocator, SMC/SMDO): the flare hold arrests the sink 0.6 ft above touchdown.
+    Held at level flight's load factor (flightctl 0.6.0, no downward correction) the vehicle stays
+    there for 6 s, bleeds 30 kt and touches down 4,000 ft past the threshold at 167 KEAS, below the
+    170-KEAS limit; pushed down by at most DNZ_HOLD_PUSH_G while it floats, it lands inside every
+    limit some 1,200 ft earlier."""
+    from flightctl.flight.loop import FlightConfig
+    from flightctl.flight.scenario import apply_overrides
+    from flightctl.guidance import profiles as pr
+
+    if not push:
+        monkeypatch.setattr(pr, "DNZ_HOLD_PUSH_G", 0.0)
+    sc = apply_overrides(load_scenario("jam-lower-body-flap"), [
+        "seed=1690370931", 'faults.0.surface="left_upper_body_flap"',
+        "faults.0.position_frac=0.8746718307352872", "faults.0.t_s=158.12346459213478"])
+    r = fly(sc, SmcAutopilot(), config=FlightConfig(allocator="constrained"))
+    td = r.summary["touchdown"]
+    assert r.status == "landed" and td is not None
+    check = touchdown_check(td)
+    if push:
+        assert check["all_pass"], {k: v for k, v in check["checks"].items() if not v["pass"]}
+        assert td["x_rwy_ft"] < 3200.0
+    else:
+        assert td["x_rwy_ft"] > 3800.0 and td["keas_kt"] < 170.0

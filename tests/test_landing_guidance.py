@@ -109,6 +109,26 @@ def test_flare_hold_commands_level_flight_at_its_attitude(theta, phi):
     assert nz == pytest.approx(1.0 / (math.cos(theta * D2R) * math.cos(phi * D2R)), rel=1e-12)
 
 
+@pytest.mark.parametrize("hdot, push", [(0.0, True), (0.8, True), (-0.4, True), (-0.6, False), (-1.2, False)])
+def test_flare_hold_pushes_only_a_float(hdot, push):
+    # Sinking slower than the reference (about -1.6 ft/s one foot above touchdown) gives a downward
+    # correction K_HDOT_HOLD (hdot_ref - hdot), -0.16 g at hdot = 0: capped at DNZ_HOLD_PUSH_G, and
+    # applied only in a float (hdot above HDOT_HOLD_FLOAT_FPS); a slow but real sink keeps level
+    # flight's load factor.
+    al = AutolandGuidance()
+    al.phase = PH_FLARE
+    al.nz_hold = 1.0
+    al.holding = True
+    h = al.geom.h_td_ft + 1.0
+    theta = 16.0
+    nz = al.step(_flare_state(h, hdot, theta))[0]
+    nz_level = 1.0 / math.cos(theta * D2R)
+    dn = pr.K_HDOT_HOLD * (al.geom.flare_hdot_ref_fps(h) - hdot)
+    assert dn < -pr.DNZ_HOLD_PUSH_G  # every case here sinks slower than the reference
+    assert al.holding
+    assert nz == pytest.approx(nz_level - (pr.DNZ_HOLD_PUSH_G if push else 0.0), rel=1e-12)
+
+
 def test_gear_latches_down():
     al = AutolandGuidance()
     s = _flare_state(pr.H_GEAR_FT - 10.0, -10.0, 5.0, t=0.0)

@@ -116,10 +116,13 @@ class AutolandGuidance:
             # 14-20 deg of pitch 1 g of nz lifts only cos(theta) g (the body-x specific force, lift's
             # forward tilt less drag, is near zero there): a 1 g hold sank 1-2 ft/s^2
             nz_level = self.nz_hold / max(math.cos(math.radians(s.theta_deg)) * math.cos(math.radians(s.phi_deg)), 0.8)
-            # a gentle sink-rate correction on top of the held load factor (only ever upward, capped),
-            # so that a downdraft in the last feet does not turn into a hard touchdown
+            # a gentle sink-rate correction on top of the held load factor, capped: upward, so that a
+            # downdraft in the last feet does not turn into a hard touchdown; downward only in a float
+            # (sink arrested above the runway: held at level flight's load factor the vehicle would
+            # stay there, bleeding 5 kt/s, and touch down long and slow)
             dn = pr.K_HDOT_HOLD * (self.hdot_ref_fps - s.hdot_fps)
-            nz = nz_level + _clamp(dn, 0.0, pr.DNZ_HOLD_MAX_G)
+            push = pr.DNZ_HOLD_PUSH_G if s.hdot_fps > pr.HDOT_HOLD_FLOAT_FPS else 0.0
+            nz = nz_level + _clamp(dn, -push, pr.DNZ_HOLD_MAX_G)
             return nz, self._lateral(s, h), self._speedbrake(s, h, dt), self.gear_down, self.phase
         if self.phase == PH_FLARE:
             hdot_ref = g.flare_hdot_ref_fps(h) - self._slow_sink_fps(s)
