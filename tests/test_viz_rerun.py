@@ -392,12 +392,12 @@ def test_scene_draws_the_approach_the_guidance_flew():
     glideslope in the drawn geometry; a summary without it, or with a bad value, leaves the profile's."""
     g = vz.ApproachGeometry()
     hac = {"x_exit_ft": -28000.0, "rf_ft": g.hac_rf_ft, "k_ftpdeg2": g.hac_k_ftpdeg2, "side": -1}
-    flown = vz._hac_geometry(g, hac, {"gamma_ogs_deg": 21.9, "x_aim_ogs_ft": -5960.0, "x_aim_igs_ft": 1540.0})
+    flown = vz._flown_geometry(g, hac, {"gamma_ogs_deg": 21.9, "x_aim_ogs_ft": -5960.0, "x_aim_igs_ft": 1540.0})
     assert (flown.gamma_ogs_deg, flown.x_aim_ogs_ft, flown.x_aim_igs_ft) == (21.9, -5960.0, 1540.0)
     assert (flown.hac_x_exit_ft, flown.hac_side) == (-28000.0, -1)
     for approach in (None, {}, {"gamma_ogs_deg": 95.0, "x_aim_ogs_ft": 0.0, "x_aim_igs_ft": 0.0},
                      {"gamma_ogs_deg": 21.9, "x_aim_ogs_ft": float("nan"), "x_aim_igs_ft": 0.0}):
-        same = vz._hac_geometry(g, None, approach)
+        same = vz._flown_geometry(g, None, approach)
         assert (same.gamma_ogs_deg, same.x_aim_ogs_ft, same.x_aim_igs_ft) == (g.gamma_ogs_deg, g.x_aim_ogs_ft, g.x_aim_igs_ft)
 
 

@@ -511,7 +511,7 @@ def log_scene(rec: "rr.RecordingStream", runway: Runway, geometry: ApproachGeome
                 f"RWY {runway.id.removeprefix('KSC')} threshold"]), static=True)
 
 
-def _hac_geometry(geom: ApproachGeometry, hac: Mapping | None, approach: Mapping | None = None) -> ApproachGeometry:
+def _flown_geometry(geom: ApproachGeometry, hac: Mapping | None, approach: Mapping | None = None) -> ApproachGeometry:
     """The geometry with the HAC the guidance flew (``summary["hac"]``: exit, Rf, k, side) and, given
     ``summary["approach"]``, its outer glideslope (angle, and aim point with the wind shift)."""
     from dataclasses import replace
@@ -894,7 +894,7 @@ def log_run(
     bad = [k for k, v in cols.items() if len(v) != n]
     if bad:
         raise ValueError(f"run {name!r}: columns {bad} do not have the length of t_s ({n})")
-    g = _hac_geometry(geometry or ApproachGeometry(), result.summary.get("hac"), result.summary.get("approach"))
+    g = _flown_geometry(geometry or ApproachGeometry(), result.summary.get("hac"), result.summary.get("approach"))
     tl = Timelines(t_align_s)
     if scene:
         log_scene(rec, rw, g)
@@ -1359,7 +1359,7 @@ class LiveStreamer:
                 self.events(_events_with_status(result.summary, t_end), result.summary)
                 hac = result.summary.get("hac")
                 if self.enabled and hac and hac.get("side") in (-1, 1):  # the HAC the guidance flew
-                    self.geometry = _hac_geometry(self.geometry, hac)
+                    self.geometry = _flown_geometry(self.geometry, hac)
                     self._set_side(int(hac["side"]), redraw=True)
                 if self.enabled and len(result):
                     _log_touchdown(self._rec, self.name, result.summary, result.columns, Timelines(), self.color_index)
@@ -1434,7 +1434,7 @@ ALIGNS = ("flight", "touchdown")
 
 def _approach_focus(results: Sequence[RunResult], geometry: ApproachGeometry | None) -> list[float]:
     """World point midway between the first run's HAC centre and the runway threshold."""
-    g = _hac_geometry(geometry or ApproachGeometry(), results[0].summary.get("hac") if results else None)
+    g = _flown_geometry(geometry or ApproachGeometry(), results[0].summary.get("hac") if results else None)
     side = g.hac_side if g.hac_side in (-1, 1) else 0
     return to_world(0.5 * g.hac_x_exit_ft, 0.5 * side * g.hac_rf_ft, 0.0).tolist()
 
