@@ -92,10 +92,16 @@ def test_replay_in_the_web_viewer(run_dirs, tmp_path):
                 before, png = png, browser.wait_until_still(page, changed_from=png if i else None)
                 assert i == 0 or browser.changed_px(png, before) > 5000, f"clicking the {name} tab changed nothing"
                 lap(f"tab {name}")
-                (shots / f"{i}_{re.sub(r'[^a-z0-9]+', '_', name.lower()).strip('_')}.png").write_bytes(png)
                 if name in ("Flight", "Tracking", "Surfaces", "Air data and energy"):
                     for rgb in run_colours:  # every run is drawn (trails, markers, curves in its colour)
-                        assert browser.colour_pixels(png, rgb) > 200, (name, rgb)
+                        n, t_draw = browser.colour_pixels(png, rgb), time.monotonic() + 40.0
+                        while n <= 200 and time.monotonic() < t_draw:
+                            # on a loaded machine the tab may still be drawing when the wait above
+                            # times out (10 s): look again until that run's colour shows, for up to 40 s
+                            png = browser.wait_until_still(page)
+                            n = browser.colour_pixels(png, rgb)
+                        assert n > 200, (name, rgb, n)
+                (shots / f"{i}_{re.sub(r'[^a-z0-9]+', '_', name.lower()).strip('_')}.png").write_bytes(png)
             crashes = page.console.crashes() + [m for m in page.console.messages if browser.VIEWER_CRASH.search(m)]
             assert not crashes, crashes[:5]
     finally:
