@@ -72,45 +72,12 @@ class TrimPolar:
         self.alpha_min_deg = self.alpha_deg[0]
         self.alpha_max_deg = self.alpha_deg[-1]
 
-    def _free(self, tab, ig, isb, fsb, im, fm, ia, fa):
-        def row(s, m):
-            r = tab[ig][s][m]
-            return r[ia] + fa * (r[ia + 1] - r[ia])
-        a = row(isb, im) + fm * (row(isb, im + 1) - row(isb, im))
-        b = row(isb + 1, im) + fm * (row(isb + 1, im + 1) - row(isb + 1, im))
-        return a + fsb * (b - a)
-
     def coefficients(self, alpha_deg: float, mach: float, speedbrake_deg: float,
                      gear_norm: float, h_rwy_ft: float) -> tuple[float, float]:
-        """(CL, CD) trimmed; inputs clamped to the table ranges (as the DAVE-ML model does)."""
-        ia, fa = _bracket(self.alpha_deg, alpha_deg)
-        im, fm = _bracket(self.mach, mach)
-        isb, fsb = _bracket(self.sb, speedbrake_deg)
-        g = min(max(gear_norm, 0.0), 1.0)
-        cl0 = self._free(self.cl, 0, isb, fsb, im, fm, ia, fa)
-        cd0 = self._free(self.cd, 0, isb, fsb, im, fm, ia, fa)
-        cl1 = self._free(self.cl, 1, isb, fsb, im, fm, ia, fa)
-        cd1 = self._free(self.cd, 1, isb, fsb, im, fm, ia, fa)
-        cl = cl0 + g * (cl1 - cl0)
-        cd = cd0 + g * (cd1 - cd0)
-        hob = h_rwy_ft / self.bspan_ft
-        if hob < self.hob[-1]:
-            ih, fh = _bracket(self.hob, hob)
-            top = len(self.hob) - 1
-
-            def ge(tab, ih_, fh_):
-                def v(s, h):
-                    r = tab[s][h]
-                    return r[ia] + fa * (r[ia + 1] - r[ia])
-                a = v(isb, ih_) + fh_ * (v(isb, ih_ + 1) - v(isb, ih_))
-                b = v(isb + 1, ih_) + fh_ * (v(isb + 1, ih_ + 1) - v(isb + 1, ih_))
-                return a + fsb * (b - a)
-            # ground-effect increment relative to h/b = 2.5 (table top), gear-down data scaled by gear
-            dcl = ge(self.ge_cl, ih, fh) - ge(self.ge_cl, top - 1, 1.0)
-            dcd = ge(self.ge_cd, ih, fh) - ge(self.ge_cd, top - 1, 1.0)
-            cl += dcl
-            cd += dcd
-        return cl, cd
+        """(CL, CD) trimmed; inputs clamped to the table ranges (as the DAVE-ML model does): linear
+        in alpha, Mach, speedbrake and gear; below h/b = 2.5 plus the ground-effect increment
+        relative to the table's top (its gear-down data scaled by the gear)."""
+        return self._at(mach, speedbrake_deg, gear_norm, h_rwy_ft)(alpha_deg)
 
     def alpha_max_trim_deg(self, mach: float, speedbrake_deg: float, gear_norm: float) -> float:
         """Largest alpha the +/-30 deg virtual elevator can trim (full nose up: Cm about the CG = 0).
@@ -150,9 +117,10 @@ class TrimPolar:
         """
         lo = self.alpha_min_deg
         hi = max(min(self.alpha_max_deg, self.alpha_max_trim_deg(mach, speedbrake_deg, gear_norm)), lo + 0.5)
+        coef = self._at(mach, speedbrake_deg, gear_norm, h_rwy_ft)
 
         def cn(a):
-            cl, cd = self.coefficients(a, mach, speedbrake_deg, gear_norm, h_rwy_ft)
+            cl, cd = coef(a)
             ar = math.radians(a)
             return cl * math.cos(ar) + cd * math.sin(ar), cl, cd
 
@@ -170,8 +138,49 @@ class TrimPolar:
             else:
                 hi, c_hi = mid, c_m
         a = lo + (cn_req - c_lo) / (c_hi - c_lo) * (hi - lo) if c_hi > c_lo else lo
-        cl, cd = self.coefficients(a, mach, speedbrake_deg, gear_norm, h_rwy_ft)
+        cl, cd = coef(a)
         return a, cl, cd
+
+    def _at(self, mach: float, speedbrake_deg: float, gear_norm: float, h_rwy_ft: float):
+        """``coefficients`` at fixed Mach, speedbrake, gear and height, as a function of alpha alone:
+        the brackets and table rows of those four are looked up once (the bisection above evaluates
+        14 alphas), the arithmetic is that of ``coefficients``, operation for operation."""
+        im, fm = _bracket(self.mach, mach)
+        isb, fsb = _bracket(self.sb, speedbrake_deg)
+        g = min(max(gear_norm, 0.0), 1.0)
+        cl0_rows, cl1_rows, cd0_rows, cd1_rows = (
+            (t[ig][isb][im], t[ig][isb][im + 1], t[ig][isb + 1][im], t[ig][isb + 1][im + 1])
+            for t in (self.cl, self.cd) for ig in (0, 1))  # gear up and down
+        hob = h_rwy_ft / self.bspan_ft
+        ge_rows = None
+        if hob < self.hob[-1]:
+            ih, fh = _bracket(self.hob, hob)
+            top = len(self.hob) - 1
+            ge_rows = [((t[isb][i], t[isb][i + 1], t[isb + 1][i], t[isb + 1][i + 1]), f)
+                       for t in (self.ge_cl, self.ge_cd) for i, f in ((ih, fh), (top - 1, 1.0))]
+        axis = self.alpha_deg
+
+        def bilinear(rows, fm_, ia, fa):
+            r00, r01, r10, r11 = rows
+            a00 = r00[ia] + fa * (r00[ia + 1] - r00[ia])
+            a = a00 + fm_ * ((r01[ia] + fa * (r01[ia + 1] - r01[ia])) - a00)
+            b00 = r10[ia] + fa * (r10[ia + 1] - r10[ia])
+            b = b00 + fm_ * ((r11[ia] + fa * (r11[ia + 1] - r11[ia])) - b00)
+            return a + fsb * (b - a)
+
+        def coef(alpha_deg):
+            ia, fa = _bracket(axis, alpha_deg)
+            cl0 = bilinear(cl0_rows, fm, ia, fa)
+            cd0 = bilinear(cd0_rows, fm, ia, fa)
+            cl = cl0 + g * (bilinear(cl1_rows, fm, ia, fa) - cl0)
+            cd = cd0 + g * (bilinear(cd1_rows, fm, ia, fa) - cd0)
+            if ge_rows is not None:
+                (ra, fa_), (rb, fb_), (rc, fc_), (rd, fd_) = ge_rows
+                cl += bilinear(ra, fa_, ia, fa) - bilinear(rb, fb_, ia, fa)
+                cd += bilinear(rc, fc_, ia, fa) - bilinear(rd, fd_, ia, fa)
+            return cl, cd
+
+        return coef
 
 
 @dataclass(slots=True)
@@ -217,7 +226,16 @@ class Glider:
         self._derivs_and_state(self.nz)
         return self.state
 
+    def _inputs(self, nz) -> tuple:
+        return (nz, self.v, self.gam, self.chi, self.phi, self.sb, self.gear, self.h, self.x, self.y, self.t,
+                self.touched_down, self.p.wind_x_fps, self.p.wind_y_fps)
+
     def _derivs_and_state(self, nz):
+        self._last_inputs = self._inputs(nz)
+        self._last_derivs = self._derivs(nz)
+        return self._last_derivs
+
+    def _derivs(self, nz):
         p = self.polar
         h = max(self.h, 0.0)
         rho = atm.density_slugft3(h)
@@ -267,7 +285,12 @@ class Glider:
         """Advance one step of dt_s with the given command; returns the (shared) state record."""
         pr = self.p
         dt = pr.dt_s
-        vdot, gdot, cdot, vx, vy, hdot = self._derivs_and_state(self.nz)
+        # the derivatives at the start of the step are those computed at the end of the last one
+        # (or by reset), unless something changed the glider in between
+        if self._inputs(self.nz) == self._last_inputs:
+            vdot, gdot, cdot, vx, vy, hdot = self._last_derivs
+        else:
+            vdot, gdot, cdot, vx, vy, hdot = self._derivs_and_state(self.nz)
         self.v += vdot * dt
         self.gam += gdot * dt
         self.chi += cdot * dt
