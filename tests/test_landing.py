@@ -14,13 +14,13 @@ from flightctl.flight.scenario import load_scenario
 # seed 1). Behaviour-preserving changes (speed-ups, refactoring) must reproduce it to round-off;
 # a deliberate change of the flight updates these numbers in the same commit.
 NOMINAL_SMC_TOUCHDOWN = {
-    "t_s": 316.35833333333335,
-    "sink_rate_fps": 2.164574750810928,
-    "keas_kt": 198.38909381222211,
-    "x_rwy_ft": 2404.633785428305,
-    "y_rwy_ft": 2.957350901530617,
-    "phi_deg": -1.1287666918835475,
-    "beta_deg": -0.061963791376604814,
+    "t_s": 316.475,
+    "sink_rate_fps": 2.4598279538593317,
+    "keas_kt": 200.60714917184967,
+    "x_rwy_ft": 2443.0905845615534,
+    "y_rwy_ft": 1.8941387747552199,
+    "phi_deg": 0.14613006611397536,
+    "beta_deg": 0.4902107551060021,
 }
 
 

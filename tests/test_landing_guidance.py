@@ -1,6 +1,7 @@
 """Wind-aware approach and flare (docs/guidance.md, "Wind" and "Flare"): the wind estimate against the
 closed-form kinematics, the aim-point and speed allowance, the flare hold's load factor, the gear
-latch and the scripted guidance of the handling maneuvers."""
+latch, the lateral law's crab feed-forward against a point mass slowing in a crosswind, the flare's
+bank limit tapering to wings level, and the scripted guidance of the handling maneuvers."""
 
 import math
 
@@ -13,6 +14,7 @@ from flightctl.guidance.scripted import ScriptedGuidance
 from flightctl.guidance.wind_estimate import KT_PER_FPS, WindEstimator, air_velocity_rwy_fps
 
 D2R = math.pi / 180.0
+G_FPS2 = 32.174
 
 
 def _air_state(t=0.0, vtas=400.0, alpha=8.0, beta=2.0, phi=10.0, theta=-5.0, psi=3.0, wind=(0.0, 0.0, 0.0), **kw):
@@ -166,3 +168,69 @@ def test_gear_comes_down_low_even_before_the_approach():
     c = g.step(low)
     assert g.phase < 4 and c.gear_down is True
     assert g.step(VehicleState(**{**{f: getattr(low, f) for f in low.__slots__}, "t_s": 2.0, "h_rwy_ft": 900.0})).gear_down
+
+
+class _CrossWind:
+    """A wind estimate (the guidance reads headwind_kt and wy_fps): air moving toward -y is a
+    crosswind from the right."""
+
+    def __init__(self, wy_fps):
+        self.headwind_kt, self.wy_fps = 0.0, wy_fps
+
+
+def _fly_crab(feed_forward, wy=-33.8, v0=400.0, decel=-5.0, t_end=40.0, dt=0.1):
+    """Point-mass lateral kinematics on the outer glideslope under the A/L guidance, with an autopilot
+    that flies the commanded bank exactly and holds zero sideslip: the air velocity points along the
+    heading psi (from the runway axis), psi' = g tan(phi) / V, and the ground track is air velocity
+    plus wind. The airspeed falls at a constant rate, and the crab angle asin(-wy / V) has to grow
+    with it: a steady turn into the wind. The feed-forward uses the wind estimate: without one
+    (``feed_forward`` False) the law is the feedback alone. Returns (y, phi) at t_end."""
+    al = AutolandGuidance(wind=_CrossWind(wy) if feed_forward else None)
+    psi, y, phi, t = math.asin(-wy / v0), 0.0, 0.0, 0.0
+    while t < t_end - 1e-9:
+        v = v0 + decel * t
+        vx, vy = v * math.cos(psi), v * math.sin(psi) + wy
+        s = VehicleState(t_s=t, x_rwy_ft=-30000.0, h_rwy_ft=8000.0, y_rwy_ft=y, vx_rwy_fps=vx, vy_rwy_fps=vy,
+                         vtas_fps=v, keas_kt=300.0, phi_deg=phi, gamma_deg=-20.0, theta_deg=-10.0)
+        phi = al.step(s)[1]
+        psi += G_FPS2 * math.tan(phi * D2R) / v * dt
+        y += vy * dt
+        t += dt
+    return y, phi
+
+
+
+def test_a_slowing_vehicle_in_a_crosswind_banks_into_it_without_a_standing_offset():
+    # Holding the ground track on the runway axis, V sin(psi) = -wy: while V falls, psi' = -V' tan(psi) / V,
+    # and a coordinated turn psi' = g tan(phi) / V asks for tan(phi) = -V' tan(psi) / g = V' wy / (g V cos(psi))
+    # (the guidance uses the ground speed's rate, V' cos(psi), for V'). 20 kt from the right, 5 ft/s^2
+    # of deceleration at 200 ft/s: 1.5 deg of right bank.
+    wy, decel = -33.8, -5.0
+    v_end = 400.0 + decel * 40.0
+    psi_end = math.asin(-wy / v_end)
+    phi_need = math.degrees(math.atan(-decel * math.tan(psi_end) / G_FPS2))
+    # without the feed-forward the lateral law phi = -K_Y (y + T_Y ydot) can only bank by standing off
+    # downwind, y = -phi / K_Y in a steady turn; here the bank still grows (the crab angle doubles over
+    # the run) and the lead term T_Y ydot carries a fifth of it
+    y0, phi0 = _fly_crab(False)
+    assert phi0 == pytest.approx(phi_need, rel=0.05)
+    assert y0 == pytest.approx(-phi_need / pr.K_Y_AL, rel=0.25)
+    assert y0 < -15.0
+    # with it the bank comes from the wind estimate and the deceleration: no offset left
+    y1, phi1 = _fly_crab(True)
+    assert phi1 == pytest.approx(phi_need, rel=0.05)
+    assert abs(y1) < 0.1 * abs(y0)
+
+
+@pytest.mark.parametrize("h_above_td, lim", [(40.0 - pr.H_CG_TOUCHDOWN_FT, pr.PHI_MAX_FLARE_DEG),
+                                             (0.5 * (40.0 - pr.H_CG_TOUCHDOWN_FT + pr.H_FLARE_HOLD_FT), 0.5 * pr.PHI_MAX_FLARE_DEG),
+                                             (pr.H_FLARE_HOLD_FT, 0.0), (2.0, 0.0)])
+def test_the_flare_bank_limit_tapers_to_wings_level_at_the_hold(h_above_td, lim):
+    # 5 deg at the flare height (40 ft of CG height), half way down half of it, 0 from the hold height on
+    al = AutolandGuidance()
+    al.phase = PH_FLARE
+    assert al.geom.h_flare_ft == 40.0 and pr.PHI_MAX_HOLD_DEG == 0.0
+    h = al.geom.h_td_ft + h_above_td
+    far_left = VehicleState(y_rwy_ft=-500.0, vy_rwy_fps=0.0)  # the law asks for a hard right bank
+    assert al._lateral(far_left, h) == pytest.approx(lim, abs=1e-12)
+    assert al._lateral(VehicleState(y_rwy_ft=500.0), h) == pytest.approx(-lim, abs=1e-12)

@@ -13,7 +13,10 @@ feed-forward) with proportional + integral feedback on the sink-rate error (the 
 steady load-factor shortfall an autopilot shows while the vehicle decelerates in the flare).  Speedbrake: on the OGS it holds KEAS_OGS (proportional + integral on the EAS
 error); from the preflare on it follows the nominal deceleration keas_ref(h) about SB_FINAL_DEG,
 capped at SB_MAX_LANDING_DEG (trim limit at high alpha).  Gear down below H_GEAR_FT.
-Lateral: phi = -K_Y (y + T_Y ydot), limited to PHI_MAX_AL_DEG (PHI_MAX_FLARE_DEG in the flare).
+Lateral: phi = -K_Y (y + T_Y ydot) + atan(vxdot wy / (g V)), the second term the bank that turns the
+crab angle asin(-wy/V) as the vehicle slows in a crosswind wy (without it the law banks by standing
+off downwind); limited to PHI_MAX_AL_DEG, in the flare to PHI_MAX_FLARE_DEG tapered to PHI_MAX_HOLD_DEG
+(wings level) at the hold height.
 """
 
 from __future__ import annotations
@@ -62,6 +65,8 @@ class AutolandGuidance:
         self.dx_aim_ft = 0.0  # the geometry's shift along the runway for the wind (+ toward the runway end)
         self.dv_kt = 0.0  # the speed targets' headwind allowance
         self.wind_frozen = False
+        self.vx_prev = None
+        self.vxdot_fps2 = 0.0  # the ground speed's rate along the runway, filtered (TAU_DECEL_S)
 
     def wind_allowance(self, h_ft: float) -> None:
         """Aim-point shift and speed allowance from the current wind estimate (frozen low down)."""
@@ -93,6 +98,10 @@ class AutolandGuidance:
             self.phase = max(self.phase, ph)
         if h < pr.H_GEAR_FT:
             self.gear_down = True
+        if self.vx_prev is not None and dt > 0.0:
+            k = dt / (pr.TAU_DECEL_S + dt)
+            self.vxdot_fps2 += k * ((s.vx_rwy_fps - self.vx_prev) / dt - self.vxdot_fps2)
+        self.vx_prev = s.vx_rwy_fps
 
         # ---------------------------------------------------------------- vertical
         h_ref, dhdx, d2hdx2 = g.reference(x)
@@ -173,8 +182,19 @@ class AutolandGuidance:
 
     def _lateral(self, s, h):
         phi = -pr.K_Y_AL * (s.y_rwy_ft + pr.T_Y_AL_S * s.vy_rwy_fps)
-        lim = pr.PHI_MAX_FLARE_DEG if self.phase == PH_FLARE else (
-            pr.PHI_MAX_AL_HIGH_DEG if h > pr.H_PHI_LIMIT_FT else pr.PHI_MAX_AL_DEG)
+        if self.wind is not None:
+            # holding the track, V sin(psi) = -wy: as V falls the crab angle psi grows, psi' = -V' tan(psi)/V,
+            # and a coordinated turn psi' = g tan(phi)/V asks for tan(phi) = -V' tan(psi)/g = vxdot wy/(g V)
+            # (vxdot = V' cos(psi), the ground speed's rate with the wind steady)
+            ff = math.degrees(math.atan(self.vxdot_fps2 * self.wind.wy_fps / (G * max(s.vtas_fps, 100.0))))
+            phi += _clamp(ff, -pr.PHI_CRAB_FF_MAX_DEG, pr.PHI_CRAB_FF_MAX_DEG)
+        if self.phase == PH_FLARE:
+            g = self.geom
+            h_hold = g.h_td_ft + pr.H_FLARE_HOLD_FT
+            f = _clamp((h - h_hold) / (g.h_flare_ft - h_hold), 0.0, 1.0)
+            lim = pr.PHI_MAX_HOLD_DEG + (pr.PHI_MAX_FLARE_DEG - pr.PHI_MAX_HOLD_DEG) * f
+        else:
+            lim = pr.PHI_MAX_AL_HIGH_DEG if h > pr.H_PHI_LIMIT_FT else pr.PHI_MAX_AL_DEG
         return _clamp(phi, -lim, lim)
 
     def _speedbrake(self, s, h, dt):

@@ -99,9 +99,14 @@ NZ_MAX_G = 2.5
 # lateral law in A/L
 K_Y_AL = 0.07  # deg per ft of (y + T_Y ydot)
 T_Y_AL_S = 10.0
+# plus the bank that turns the crab angle as the vehicle slows in a crosswind (autoland._lateral,
+# docs/guidance.md 3.3): tan(phi) = vxdot wy / (g V), the ground speed's rate filtered with TAU_DECEL_S
+TAU_DECEL_S = 1.0
+PHI_CRAB_FF_MAX_DEG = 3.0
 PHI_MAX_AL_HIGH_DEG = 45.0
 PHI_MAX_AL_DEG = 20.0
-PHI_MAX_FLARE_DEG = 5.0
+PHI_MAX_FLARE_DEG = 5.0  # at the flare height, tapered linearly to PHI_MAX_HOLD_DEG at the hold height
+PHI_MAX_HOLD_DEG = 0.0  # wings level in the flare hold (the last H_FLARE_HOLD_FT above touchdown)
 H_PHI_LIMIT_FT = 7500.0
 
 # speedbrake law in A/L
