@@ -199,12 +199,11 @@ def _fly_crab(feed_forward, wy=-33.8, v0=400.0, decel=-5.0, t_end=40.0, dt=0.1):
     return y, phi
 
 
-
 def test_a_slowing_vehicle_in_a_crosswind_banks_into_it_without_a_standing_offset():
     # Holding the ground track on the runway axis, V sin(psi) = -wy: while V falls, psi' = -V' tan(psi) / V,
-    # and a coordinated turn psi' = g tan(phi) / V asks for tan(phi) = -V' tan(psi) / g = V' wy / (g V cos(psi))
-    # (the guidance uses the ground speed's rate, V' cos(psi), for V'). 20 kt from the right, 5 ft/s^2
-    # of deceleration at 200 ft/s: 1.5 deg of right bank.
+    # and a coordinated turn psi' = g tan(phi) / V asks for tan(phi) = -V' tan(psi) / g (the guidance writes
+    # it with the ground speed's rate, vxdot = V' / cos(psi): vxdot wy / (g V), the same). 20 kt from the
+    # right, 5 ft/s^2 of airspeed loss at 200 ft/s: 1.5 deg of right bank.
     wy, decel = -33.8, -5.0
     v_end = 400.0 + decel * 40.0
     psi_end = math.asin(-wy / v_end)

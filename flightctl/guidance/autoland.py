@@ -185,7 +185,8 @@ class AutolandGuidance:
         if self.wind is not None:
             # holding the track, V sin(psi) = -wy: as V falls the crab angle psi grows, psi' = -V' tan(psi)/V,
             # and a coordinated turn psi' = g tan(phi)/V asks for tan(phi) = -V' tan(psi)/g = vxdot wy/(g V)
-            # (vxdot = V' cos(psi), the ground speed's rate with the wind steady)
+            # exactly: with the wind steady the ground speed vx = V cos(psi) + wx changes at
+            # vxdot = V' cos(psi) - V sin(psi) psi' = V' / cos(psi), so -V' tan(psi) = -vxdot sin(psi)
             ff = math.degrees(math.atan(self.vxdot_fps2 * self.wind.wy_fps / (G * max(s.vtas_fps, 100.0))))
             phi += _clamp(ff, -pr.PHI_CRAB_FF_MAX_DEG, pr.PHI_CRAB_FF_MAX_DEG)
         if self.phase == PH_FLARE:
