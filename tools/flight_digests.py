@@ -16,6 +16,7 @@ from pathlib import Path
 
 from flightctl.control import autopilot_names, make_autopilot
 from flightctl.flight.loop import fly
+from flightctl.flight.results import platform_fingerprint
 from flightctl.flight.scenario import list_scenarios, load_scenario
 
 OUT = Path(__file__).resolve().parent.parent / "tests" / "data" / "flight_digests.json"
@@ -37,6 +38,7 @@ def main(argv=None) -> int:
     ap.add_argument("--write", action="store_true", help=f"store them in {OUT.relative_to(OUT.parents[2])}")
     args = ap.parse_args(argv)
     d = digests()
+    d["_platform"] = platform_fingerprint()  # digests are bit-reproducible on the platform that wrote them
     text = json.dumps(d, indent=1, sort_keys=True) + "\n"
     if args.write:
         OUT.write_text(text)

@@ -51,6 +51,40 @@ class OutputError(ValueError):
     """An output location cannot be created or written; one line naming the option and the path."""
 
 
+def platform_fingerprint(n: int = 20000) -> dict[str, str]:
+    """What a flight's last bits depend on beyond the code: JSBSim's version, the C library and how its
+    libm rounds.
+
+    JSBSim (C++) and Python's math module both call the system libm, and glibc picks each function's
+    implementation for the CPU at load time (with or without fused multiply-add): the results agree to
+    an ulp or so, not bit for bit, and a closed-loop flight amplifies an ulp into a different
+    touchdown step. So a flight digest (:meth:`RunResult.digest`) is bit-reproducible on one platform,
+    and the stored digests name theirs: the jsbsim package's version (1.3.0-1.3.1 and 1.3.2-1.3.3 fly
+    differently), the C library, the machine and a hash of sin, cos, tan, exp, log, pow, atan, atan2,
+    asin, acos, sinh, tanh and log10 at n fixed pseudo-random arguments."""
+    import hashlib
+    from importlib.metadata import PackageNotFoundError, version
+    import math
+    import platform
+    import random
+    import struct
+
+    rnd = random.Random(20261217)
+    h = hashlib.sha256()
+    pack = struct.Struct("13d").pack
+    for _ in range(n):
+        x, y = rnd.uniform(-10.0, 10.0), rnd.uniform(0.01, 50.0)
+        h.update(pack(math.sin(x), math.cos(x), math.tan(x), math.exp(x), math.log(y), math.pow(y, x / 7.0),
+                      math.atan(x), math.atan2(x, y - 25.0), math.asin(x / 10.0), math.acos(x / 10.0),
+                      math.sinh(x / 3.0), math.tanh(x / 3.0), math.log10(y)))
+    lib, ver = platform.libc_ver()
+    try:
+        jsb = version("jsbsim")
+    except PackageNotFoundError:
+        jsb = "not installed"
+    return {"jsbsim": jsb, "libc": f"{lib} {ver}".strip(), "machine": platform.machine(), "libm": h.hexdigest()[:16]}
+
+
 @dataclass
 class RunResult:
     columns: dict[str, np.ndarray]
