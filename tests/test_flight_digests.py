@@ -17,7 +17,6 @@ from flightctl.flight.scenario import list_scenarios, load_scenario
 
 STORED = json.loads((Path(__file__).parent / "data" / "flight_digests.json").read_text())
 PLATFORM = STORED.pop("_platform")
-HERE = platform_fingerprint()
 
 
 def test_the_digests_cover_every_shipped_flight():
@@ -25,15 +24,12 @@ def test_the_digests_cover_every_shipped_flight():
     assert set(PLATFORM) == {"jsbsim", "libc", "machine", "libm"}
 
 
-def test_the_platform_fingerprint_is_repeatable():
-    assert platform_fingerprint() == HERE and len(HERE["libm"]) == 16
+def test_the_platform_fingerprint_is_repeatable(this_platform):
+    assert platform_fingerprint() == this_platform and len(this_platform["libm"]) == 16
 
 
 @pytest.mark.parametrize("key", sorted(STORED))
-def test_flight_is_bit_identical_to_its_digest(key):
-    if HERE != PLATFORM:
-        pytest.skip(f"the digests were written on another platform ({PLATFORM}; here {HERE}): "
-                    "bit-identity holds per platform; python tools/flight_digests.py --write records this one")
+def test_flight_is_bit_identical_to_its_digest(key, digests_platform):
     name, ctl = key.split("/")
     r = fly(load_scenario(name), make_autopilot(ctl))
     want = STORED[key]

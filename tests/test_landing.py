@@ -1,16 +1,12 @@
 """Full flights from the TAEM interface to touchdown (issue limits: 500-4,000 ft past the threshold,
 within 30 ft of the centreline, sink <= 5 ft/s, 170-215 KEAS, roll within 5 deg, sideslip within 3 deg)."""
 
-import json
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from flightctl.control.pid import PidAutopilot
 from flightctl.control.smc_autopilot import SmcAutopilot
 from flightctl.flight.loop import fly
-from flightctl.flight.results import platform_fingerprint
 from flightctl.analysis.metrics import touchdown_check
 from flightctl.flight.scenario import load_scenario
 
@@ -29,7 +25,6 @@ NOMINAL_SMC_TOUCHDOWN = {
     "phi_deg": 0.17024800320382802,
     "beta_deg": 0.9147497224619551,
 }
-DIGESTS_PLATFORM = json.loads((Path(__file__).parent / "data" / "flight_digests.json").read_text())["_platform"]
 
 
 @pytest.fixture(scope="module")
@@ -44,9 +39,7 @@ def test_smc_nominal_lands_within_every_limit(nominal_smc):
     assert check["all_pass"], {k: v for k, v in check["checks"].items() if not v["pass"]}
 
 
-def test_nominal_touchdown_unchanged_beyond_round_off(nominal_smc):
-    if platform_fingerprint() != DIGESTS_PLATFORM:
-        pytest.skip(f"recorded on another platform ({DIGESTS_PLATFORM}; here {platform_fingerprint()})")
+def test_nominal_touchdown_unchanged_beyond_round_off(digests_platform, nominal_smc):
     td = nominal_smc.summary["touchdown"]
     for key, value in NOMINAL_SMC_TOUCHDOWN.items():
         assert td[key] == pytest.approx(value, rel=1e-9, abs=1e-9), key
