@@ -240,6 +240,21 @@ def test_interpolation_is_clamped_at_table_ends(em):
     assert em.cd(0.7, 6.0, 0.0) == pytest.approx(0.5 * (em.cd(0.6, 6.0, 0.0) + em.cd(0.8, 6.0, 0.0)), rel=1e-12)
 
 
+def test_one_look_up_schedules_give_the_single_methods_numbers_bit_for_bit(em):
+    # the SMC/SMDO's schedule reads these from one look-up: the same corners summed in the same
+    # order as the methods called one by one (on and between breakpoints, clamped beyond the grid)
+    rng = np.random.default_rng(7)
+    points = [(0.3, 16.0, 15.0), (0.9, 4.0, 0.0), (5.0, 40.0, 60.0)]
+    points += [(float(rng.uniform(0.2, 4.2)), float(rng.uniform(-4.0, 32.0)), float(rng.uniform(0.0, 50.0)))
+               for _ in range(200)]
+    for mach, alpha, sb in points:
+        qbar = float(rng.uniform(20.0, 500.0))
+        cna, b, cnp, cm = em.schedule_terms(mach, alpha, sb, qbar)
+        assert (cna, b) == em.schedule(mach, alpha, sb, qbar)
+        assert cna == em.cn_alpha_per_rad(mach, alpha, sb) and b == em.virtual_b(mach, alpha, sb, qbar)
+        assert cnp == em.cn_pitch_per_deg(mach, alpha, sb) and cm == em.cm_cg(mach, alpha, sb)
+
+
 def test_bad_input_is_a_value_error(em):
     with pytest.raises(ValueError, match="qbar_psf"):
         em.virtual_b(0.6, 5.0, 0.0, 0.0)

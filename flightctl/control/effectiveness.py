@@ -274,6 +274,20 @@ class EffectivenessModel:
         return cna, ((kp * v[0], kp * v[1], kp * v[2]), (kq * v[3], kq * v[4], kq * v[5]),
                      (kr * v[6], kr * v[7], kr * v[8]))
 
+    def schedule_terms(self, mach: float, alpha_deg: float, speedbrake_deg: float,
+                       qbar_psf: float) -> tuple[float, tuple, float, float]:
+        """(cn_alpha_per_rad, virtual_b, cn_pitch_per_deg, cm_cg) from one look-up of the grid: the
+        numbers of :meth:`schedule`, :meth:`cn_pitch_per_deg` and :meth:`cm_cg` at this condition,
+        bit for bit (the same corners summed in the same order)."""
+        self._check_qbar(qbar_psf)
+        corners = self._corners(mach, alpha_deg, speedbrake_deg)
+        cna = self._sum(corners, _CNA, 1)[0]
+        v = self._sum(corners, _VIRT, 9)
+        kp, kq, kr = (qbar_psf * k for k in self._k)
+        return (cna, ((kp * v[0], kp * v[1], kp * v[2]), (kq * v[3], kq * v[4], kq * v[5]),
+                      (kr * v[6], kr * v[7], kr * v[8])),
+                self._sum(corners, _CNP, 1)[0], self._sum(corners, _CM_CG, 1)[0])
+
     def surface_b(self, mach: float, alpha_deg: float, speedbrake_deg: float, qbar_psf: float) -> tuple:
         """3x7 angular acceleration (rad/s^2) per surface deg; rows (pdot, qdot, rdot), SURFACE_ORDER columns."""
         self._check_qbar(qbar_psf)

@@ -233,6 +233,8 @@ class PidAutopilot:
         self.low_speed_gain_scales = check("low_speed_gain_scales", TUNED_LOW_SPEED_GAIN_SCALES
                                            if low_speed_gain_scales is None else low_speed_gain_scales)
         self._scaled_gains = any(v != 1.0 for v in self.gain_scales + self.low_speed_gain_scales)
+        self._w = None  # the low-speed weight of the cached gain factors
+        self._factors = ()
         self.rate_hz = float(rate_hz)
         self.nz_rate_gps = float(nz_rate_gps)
         self.phi_rate_dps = float(phi_rate_dps)
@@ -298,8 +300,11 @@ class PidAutopilot:
         if self._scaled_gains:
             m0, m1 = LOW_SPEED_MACH
             w = 1.0 if state.mach <= m0 else 0.0 if state.mach >= m1 else (m1 - state.mach) / (m1 - m0)
-            for i, (f, fl) in enumerate(zip(self.gain_scales, self.low_speed_gain_scales)):
-                g[i] *= f * (1.0 + w * (fl - 1.0))
+            if w != self._w:  # the factors at this w (constant below m0 and above m1: kept)
+                self._w = w
+                self._factors = tuple(f * (1.0 + w * (fl - 1.0))
+                                      for f, fl in zip(self.gain_scales, self.low_speed_gain_scales))
+            g[:] = [k * f for k, f in zip(g, self._factors)]
 
     @staticmethod
     def _r_ref(state: VehicleState, cmd: GuidanceCommand) -> float:

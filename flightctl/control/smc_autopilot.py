@@ -280,7 +280,7 @@ class _Reference:
 class _Channel:
     """One SMC/SMDO channel: sliding variable, observer, filtered estimate."""
 
-    __slots__ = ("obs", "tau", "ramp", "sigma", "d_f", "d_1", "d_2", "lam")
+    __slots__ = ("obs", "tau", "ramp", "sigma", "d_f", "d_1", "d_2", "lam", "_dt", "_h2l1", "_hl0", "_hl1")
 
     def __init__(self, L: float, tau: float, ramp: bool = False):
         self.obs = SuperTwistingSMDO(L)
@@ -289,6 +289,7 @@ class _Channel:
         self.sigma = 0.0
         self.d_f = self.d_1 = self.d_2 = 0.0
         self.lam = 0.0  # the known part lambda held over the coming interval
+        self._dt = None  # the sample time of the observer step written out in update, and its products
 
     def reset(self, sigma: float, d0: float) -> None:
         self.obs.reset(sigma, d0)
@@ -301,7 +302,38 @@ class _Channel:
         interval (-lambda, plus the command's own rate); ``scale``: the filter's bandwidth factor
         (its time constant is tau / scale)."""
         self.sigma = sigma
-        v = self.obs.step(sigma, known_rate, dt)
+        obs = self.obs
+        if dt == self._dt:
+            # SuperTwistingSMDO.step for its single implicit sub-step (the default observer, its
+            # sample time checked), written out: the same arithmetic, products of dt kept per dt
+            h = dt
+            z, eta = obs.z, obs.eta
+            s_t = sigma + z - h * (known_rate + eta)
+            a = abs(s_t)
+            h2l1 = self._h2l1
+            if a <= h2l1:
+                eta += s_t / h
+                s = 0.0
+                v = eta
+            else:
+                sg = 1.0 if s_t > 0.0 else -1.0
+                hl0 = self._hl0
+                w = 0.5 * (-hl0 + math.sqrt(hl0 * hl0 + 4.0 * (a - h2l1)))
+                s = sg * w * w
+                eta += self._hl1 * sg
+                v = obs.lambda0 * w * sg + eta
+            obs.z = z + h * (-known_rate - v)
+            obs.eta = eta
+            obs.s = s
+            obs.omega = obs.d_hat = v
+            obs.x_prev = sigma
+        else:
+            v = obs.step(sigma, known_rate, dt)
+            if obs._one_implicit_step and obs.initialized and dt == obs._dt_checked and type(dt) is float:
+                self._dt = dt
+                self._h2l1 = dt * dt * obs.lambda1
+                self._hl0 = dt * obs.lambda0
+                self._hl1 = dt * obs.lambda1
         tau = self.tau / scale
         if tau <= 0.0:
             self.d_f = v
@@ -347,6 +379,7 @@ class SmcAutopilot:
         self.b_q = 0.0
         self.r_sas = 0.0
         self.act = [0.0, 0.0, 0.0]  # modelled virtual deflections (pitch, roll, yaw), deg
+        self._a_ff_dt = self._a_ff_v = None  # the feed-forward's smoothing factor, for the last dt
         self._sched_every = max(1, int(round(self.cfg.rate_hz / self.cfg.schedule_hz)))
         self._sched_left = None
         # constants of the step, from the frozen configuration (the same products as written in step)
@@ -362,13 +395,14 @@ class SmcAutopilot:
     def _schedule(self, s: VehicleState, sb_deg: float) -> None:
         """Look the onboard model up at the current condition (per unit qbar)."""
         m = self.model
-        # cn_alpha and B per unit qbar (rows pdot,qdot,rdot; cols roll,pitch,yaw) from one look-up
-        self._cna, b1 = self.model.schedule(s.mach, s.alpha_deg, sb_deg, 1.0)
+        # cn_alpha and B per unit qbar (rows pdot,qdot,rdot; cols roll,pitch,yaw), the elevator's
+        # direct lift and the bare airframe's Cm at this alpha, from one look-up
+        self._cna, b1, cnp, cm_here = self.model.schedule_terms(s.mach, s.alpha_deg, sb_deg, 1.0)
         self._b1 = b1
         # B_A per unit qbar: the columns of the (regularised, still linear) inverse; rows roll,pitch,yaw
         c0, c1, c2 = solve3(b1, 1.0, 0.0, 0.0), solve3(b1, 0.0, 1.0, 0.0), solve3(b1, 0.0, 0.0, 1.0)
         self._binv1 = ((c0[0], c1[0], c2[0]), (c0[1], c1[1], c2[1]), (c0[2], c1[2], c2[2]))
-        self._cnd = m.cn_pitch_per_deg(s.mach, s.alpha_deg, sb_deg) if self.cfg.known_direct_lift else 0.0
+        self._cnd = cnp if self.cfg.known_direct_lift else 0.0
         c = self.cfg
         if c.qbar_ref_psf > 0.0:
             g = math.sqrt(max(s.qbar_psf, 1.0) / c.qbar_ref_psf)
@@ -378,7 +412,7 @@ class SmcAutopilot:
         if self.cfg.known_airframe:
             # bare-airframe pitching moment about the CG, linear in alpha about the scheduling point
             a0 = s.alpha_deg
-            cm0 = m.cm_cg(s.mach, a0, sb_deg)
+            cm0 = cm_here
             self._cm_a0, self._cm0, self._cm_alpha = a0, cm0, m.cm_cg(s.mach, a0 + 1.0, sb_deg) - cm0
         if self.cfg.known_sideslip:
             clb, cnb = m.beta_derivatives_per_deg(s.mach, s.alpha_deg, sb_deg)
@@ -469,10 +503,17 @@ class SmcAutopilot:
         if self._sched_left <= 0:
             self._schedule(s, sb)
         prev, ff = self._prev, self._ff
-        a_ff = self._a_ff(dt_s)
+        if dt_s != self._a_ff_dt:
+            self._a_ff_dt, self._a_ff_v = dt_s, self._a_ff(dt_s)
+        a_ff = self._a_ff_v
         # ---------------------------------------------------------- outer loop
         # _outer_matrix(s, sb)
-        b_q = max(s.qbar_psf, 1.0) * c.area_ft2 * self._cna / c.weight_lb
+        # max(qbar, 1) and max(V, 50) once (written as max's own rule: the first unless the second is larger)
+        qbar = s.qbar_psf
+        qbar = 1.0 if 1.0 > qbar else qbar
+        u = s.vtas_fps
+        u = 50.0 if 50.0 > u else u
+        b_q = qbar * c.area_ft2 * self._cna / c.weight_lb
         b_p = -b_q * math.tan(s.beta_deg * DEG) * math.cos(s.alpha_deg * DEG)
         c21, c22 = 1.0, math.tan(s.theta_deg * DEG) * math.sin(s.phi_deg * DEG)
         self.b_q = b_q
@@ -490,7 +531,14 @@ class SmcAutopilot:
         # feed-forward of the commands' rates: the models' own rates, or the raw rates smoothed
         ff[0] = self.ref_nz.v if c.nz_ref_wn > 0.0 else ff[0] + a_ff * (rn - ff[0])
         ff[1] = self.ref_phi.v if c.phi_ref_wn > 0.0 else ff[1] + a_ff * (rp - ff[1])
-        f_nz, f_phi = self._known_outer(s, b_q)
+        # _known_outer(s, b_q), written out
+        if c.known_kinematics:
+            ph = s.phi_deg * DEG
+            cph = math.cos(ph)
+            f_nz = -b_q * G0_FPS2 / u * (s.nz_g - math.cos(s.gamma_deg * DEG) * cph)
+            f_phi = math.tan(s.theta_deg * DEG) * cph * s.r_rps
+        else:
+            f_nz = f_phi = 0.0
         a1 = ff[0] - f_nz + d_nz + gs * c.k_nz * sig_nz
         a2 = ff[1] - f_phi + d_phi + c.k_phi * sig_phi
         det = b_p * c22 - b_q * c21
@@ -521,7 +569,6 @@ class SmcAutopilot:
         self.ch_nz.lam = b_p * pk + b_q * qk + f_nz
         self.ch_phi.lam = c21 * pk + c22 * qk + f_phi
         # ---------------------------------------------------------- inner loop
-        u = max(s.vtas_fps, 50.0)
         self.r_sas = G0_FPS2 / u * math.sin(s.phi_deg * DEG)
         if c.stability_axis_roll:
             a = s.alpha_deg
@@ -542,8 +589,8 @@ class SmcAutopilot:
         cp = self._k_cp * q_rps * r_rps
         cq = self._k_cq * p_rps * r_rps
         cr = self._k_cr * p_rps * q_rps
-        qbar = max(s.qbar_psf, 1.0)
-        m_air = self._airframe_qdot(s, qbar)
+        # _airframe_qdot(s, qbar), written out
+        m_air = qbar * self._k_cm * (self._cm0 + self._cm_alpha * (s.alpha_deg - self._cm_a0)) if c.known_airframe else 0.0
         # the bare airframe's sideslip moments (known_sideslip; zero otherwise)
         l_air = qbar * self._k_lb * s.beta_deg
         n_air = qbar * self._k_nb * s.beta_deg
