@@ -122,7 +122,9 @@ def test_a_lower_flap_jammed_at_30_deg_lands_faster_with_the_fault_mode(monkeypa
     jammed at +30 deg at 120 s, detected 0.5 s later, constrained allocator): with the fault mode it
     lands inside every limit (197 KEAS, 1.0 ft/s); without it (the threshold out of reach) it arrives
     slower: in 0.5.0 at 164 KEAS and 6.9 ft/s, outside the limits; from 0.6.0, whose minimum entry
-    point keeps the energy it saves (docs/guidance.md 4), at 177 KEAS and 3.4 ft/s, inside."""
+    point keeps the energy it saves (docs/guidance.md 4), at 177 KEAS and 3.4 ft/s, inside; in 0.9.0
+    (the SMC/SMDO knowing the rolling moment of sideslip) at 159 KEAS and 4.8 ft/s, outside on
+    speed. With the fault mode it lands inside every limit in every version since 0.5.0."""
     if not fault_mode:
         monkeypatch.setattr(pr, "JAM_STEEP_DEG", 1e9)
     sc = apply_overrides(load_scenario("jam-lower-body-flap"), ["seed=11", "faults.0.position_deg=30.0",
@@ -132,8 +134,8 @@ def test_a_lower_flap_jammed_at_30_deg_lands_faster_with_the_fault_mode(monkeypa
     assert bool(told) == fault_mode
     td = r.summary["touchdown"]
     assert td is not None
-    assert touchdown_check(td)["all_pass"], td
     if fault_mode:
+        assert touchdown_check(td)["all_pass"], td
         assert told[0]["t_s"] == pytest.approx(120.5, abs=0.5)  # at the guidance's next update
         assert td["keas_kt"] > 185.0
     else:

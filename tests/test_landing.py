@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from flightctl.control.pid import PidAutopilot
-from flightctl.control.smc_autopilot import SmcAutopilot
+from flightctl.control.smc_autopilot import SmcAutopilot, SmcConfig
 from flightctl.flight.loop import fly
 from flightctl.analysis.metrics import touchdown_check
 from flightctl.flight.scenario import load_scenario
@@ -14,16 +14,17 @@ from flightctl.flight.scenario import load_scenario
 # seed 1). Behaviour-preserving changes (speed-ups, refactoring) must reproduce it to round-off;
 # a deliberate change of the flight updates these numbers in the same commit. Recorded on the
 # platform that wrote tests/data/flight_digests.json (flightctl.flight.results.platform_fingerprint):
-# where libm rounds differently the closed loop in turbulence lands elsewhere (on the platform
-# before this one: t 316.475 s, 2.46 ft/s, 200.6 KEAS, x 2,443 ft), and the comparison is skipped.
+# where libm rounds differently the closed loop in turbulence lands elsewhere (flightctl 0.8.0 on the
+# platform before this one: t 316.475 s, 2.46 ft/s, 200.6 KEAS, x 2,443 ft; on this one 316.458 s,
+# 2.35 ft/s, 202.8 KEAS, x 2,438 ft), and the comparison is skipped.
 NOMINAL_SMC_TOUCHDOWN = {
-    "t_s": 316.4583333333333,
-    "sink_rate_fps": 2.352301147206859,
-    "keas_kt": 202.83805432747195,
-    "x_rwy_ft": 2437.6880246553774,
-    "y_rwy_ft": 1.9474715629278307,
-    "phi_deg": 0.17024800320382802,
-    "beta_deg": 0.9147497224619551,
+    "t_s": 316.31666666666666,
+    "sink_rate_fps": 2.328782724156113,
+    "keas_kt": 197.68657885588382,
+    "x_rwy_ft": 2390.677439212833,
+    "y_rwy_ft": -2.48207593035454,
+    "phi_deg": -0.8404639186585743,
+    "beta_deg": -0.11165169770408759,
 }
 
 
@@ -102,7 +103,9 @@ def test_a_float_in_the_flare_hold_is_pushed_down(monkeypatch, push):
     Held at level flight's load factor (flightctl 0.6.0, no downward correction) the vehicle stays
     there for 6 s, bleeds 30 kt and touches down 4,000 ft past the threshold at 167 KEAS, below the
     170-KEAS limit; pushed down by at most DNZ_HOLD_PUSH_G while it floats, it lands inside every
-    limit some 1,200 ft earlier."""
+    limit some 1,200 ft earlier. Flown with the SMC/SMDO as it was when the float was found
+    (flightctl 0.8.0: known_sideslip "off"); the 0.9.0 default flies this flight differently and
+    does not float, so it would no longer show the mechanism."""
     from flightctl.flight.loop import FlightConfig
     from flightctl.flight.scenario import apply_overrides
     from flightctl.guidance import profiles as pr
@@ -112,7 +115,7 @@ def test_a_float_in_the_flare_hold_is_pushed_down(monkeypatch, push):
     sc = apply_overrides(load_scenario("jam-lower-body-flap"), [
         "seed=1690370931", 'faults.0.surface="left_upper_body_flap"',
         "faults.0.position_frac=0.8746718307352872", "faults.0.t_s=158.12346459213478"])
-    r = fly(sc, SmcAutopilot(), config=FlightConfig(allocator="constrained"))
+    r = fly(sc, SmcAutopilot(SmcConfig(known_sideslip="off")), config=FlightConfig(allocator="constrained"))
     td = r.summary["touchdown"]
     assert r.status == "landed" and td is not None
     check = touchdown_check(td)

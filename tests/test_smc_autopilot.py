@@ -165,15 +165,17 @@ def test_onboard_direct_lift_against_jsbsim(sim):
 
 
 def test_known_sideslip_moments_act_at_once_with_the_onboard_derivatives(sim):
-    """known_sideslip: a sideslip that appears between two steps changes the roll and yaw
-    acceleration commands at once, by the bare airframe's moments from the onboard Cl_beta, Cn_beta
-    (L_c -= qbar S b Cl_beta beta / Ixx; likewise N_c), while the observers, reset at zero sideslip,
-    are the same in both configurations; off (the default), the commands do not see it yet."""
+    """known_sideslip: a sideslip that appears between two steps changes the roll (and with
+    "roll+yaw" the yaw) acceleration command at once, by the bare airframe's moment from the onboard
+    Cl_beta (Cn_beta): L_c -= qbar S b Cl_beta beta / Ixx, N_c -= qbar S b Cn_beta beta / Izz,
+    while the observers, reset at zero sideslip, are the same in every configuration; "off", the
+    commands do not see it yet. The default is "roll"."""
+    assert SmcConfig().known_sideslip == "roll"
     tr = trim_glide(sim, h_rwy_ft=3000, keas_kt=220)
     st = sim.read_state(VehicleState())
     cmd = GuidanceCommand(nz_cmd_g=st.nz_g, phi_cmd_deg=0.0, speedbrake_cmd_deg=15.0)
     out = {}
-    for known in (False, True):
+    for known in ("off", "roll", "roll+yaw"):
         ap = SmcAutopilot(SmcConfig(known_sideslip=known))
         ap.trim_virtual_deg = (tr.wing_flap_deg, 0.0, 0.0)
         s0 = sim.read_state(VehicleState())
@@ -185,7 +187,11 @@ def test_known_sideslip_moments_act_at_once_with_the_onboard_derivatives(sim):
     clb, cnb = em.beta_derivatives_per_deg(st.mach, st.alpha_deg, 15.0)
     c = SmcConfig()
     k = st.qbar_psf * c.area_ft2 * em.b_ft * 3.0
-    assert out[True][0] - out[False][0] == pytest.approx(-k * clb / c.ixx, rel=1e-9)
-    assert out[True][2] - out[False][2] == pytest.approx(-k * cnb / c.izz, rel=1e-9)
-    assert out[True][1] == out[False][1]
+    for known in ("roll", "roll+yaw"):
+        assert out[known][0] - out["off"][0] == pytest.approx(-k * clb / c.ixx, rel=1e-9)
+        assert out[known][1] == out["off"][1]
+    assert out["roll+yaw"][2] - out["off"][2] == pytest.approx(-k * cnb / c.izz, rel=1e-9)
+    assert out["roll"][2] == out["off"][2]
     assert -k * clb / c.ixx > 0.1  # 3 deg is worth more than 0.1 rad/s^2 of roll acceleration here
+    with pytest.raises(SmcConfigError, match="known_sideslip"):
+        SmcAutopilot(SmcConfig(known_sideslip=True))

@@ -36,7 +36,7 @@ so the angular-acceleration commands are (8.59)
     L_c = f~_L - (Iyy-Izz)/Ixx q r + K_L sigma_L   (likewise M_c, N_c),
 f~ being the SMDO estimate of the lumped disturbance (command rate minus every
 unmodelled moment: the bare airframe's aerodynamics beyond the onboard pitching moment and
-sideslip moments, which are known terms, the actuators' lag beyond their model, gusts).
+rolling moment of sideslip, which are known terms, the actuators' lag beyond their model, gusts).
 
 Observers (8.52-8.55, 8.60-8.62): one super-twisting SMDO per channel
 (flightctl.control.smc.SuperTwistingSMDO, implicit discretization), s = sigma + z,
@@ -74,6 +74,7 @@ from flightctl.control.base import VirtualCommand
 G0_FPS2 = 32.174049
 DEG = math.pi / 180.0
 VIRTUAL_LIMIT_DEG = 30.0
+KNOWN_SIDESLIP = ("off", "roll", "roll+yaw")  # SmcConfig.known_sideslip
 
 
 class SmcConfigError(ValueError):
@@ -113,11 +114,13 @@ class SmcConfig:
     # disturbance and closes a fast loop through it (the lifting body's elevons sit aft of the CG)
     known_direct_lift: bool = True
     # the bare airframe's sideslip moments (onboard Cl_beta, Cn_beta about the CG, scheduled with the
-    # rest) in the p and r channels' known dynamics, as the pitching moment is in the q channel: a
-    # gust's sideslip then rolls the vehicle through a known term instead of one the p observer must
-    # first estimate (moderate turbulence below 100 ft: beta 1.4-1.6 deg RMS, whose dihedral effect
-    # at the flare's alpha is worth 6 deg of differential wing flap; docs/smc_autopilot.md)
-    known_sideslip: bool = False
+    # rest) as known dynamics, as the pitching moment is in the q channel: "roll" the rolling moment
+    # in the p channel, so that a gust's sideslip rolls the vehicle through a known term instead of
+    # one the p observer must first estimate (moderate turbulence below 100 ft: the dihedral effect
+    # of the gusts' sideslip takes over half of the roll control a quarter of the time);
+    # "roll+yaw" the yawing moment in the r channel as well (which then cancels the airframe's
+    # weathervane stability at once, and the sideslip grows); "off" neither (docs/smc_autopilot.md)
+    known_sideslip: str = "roll"
     # the outer channels' known rate from the *commanded* body rates [p_c, q_c] (so that the outer
     # observers also estimate, and the outer loop corrects, the inner loop's tracking error), back to
     # the measured rates while a rate command or a virtual surface saturates (anti-windup). Off: it
@@ -217,6 +220,9 @@ class SmcConfig:
         if len(self.estimate_filters) != 5 or set(self.estimate_filters) - {"f", "r"}:
             raise SmcConfigError(f"SMC/SMDO: estimate_filters = {self.estimate_filters!r}: five letters f (first order) "
                                  "or r (ramp), for Nz, phi, p, q, r")
+        if self.known_sideslip not in KNOWN_SIDESLIP:
+            raise SmcConfigError(f"SMC/SMDO: known_sideslip = {self.known_sideslip!r}: one of "
+                                 f"{', '.join(KNOWN_SIDESLIP)}")
         if not self.ff_tau_s >= 0.0:
             raise SmcConfigError(f"SMC/SMDO: ff_tau_s = {self.ff_tau_s} must be >= 0 (0: no feed-forward)")
         for name in ("nz_ref_wn", "phi_ref_wn"):
@@ -414,10 +420,10 @@ class SmcAutopilot:
             a0 = s.alpha_deg
             cm0 = cm_here
             self._cm_a0, self._cm0, self._cm_alpha = a0, cm0, m.cm_cg(s.mach, a0 + 1.0, sb_deg) - cm0
-        if self.cfg.known_sideslip:
+        if c.known_sideslip != "off":
             clb, cnb = m.beta_derivatives_per_deg(s.mach, s.alpha_deg, sb_deg)
             self._k_lb = c.area_ft2 * m.b_ft * clb / c.ixx
-            self._k_nb = c.area_ft2 * m.b_ft * cnb / c.izz
+            self._k_nb = c.area_ft2 * m.b_ft * cnb / c.izz if c.known_sideslip == "roll+yaw" else 0.0
         self._sched_left = self._sched_every
 
     def _outer_matrix(self, s: VehicleState, sb_deg: float) -> tuple[float, float, float, float]:
@@ -591,7 +597,8 @@ class SmcAutopilot:
         cr = self._k_cr * p_rps * q_rps
         # _airframe_qdot(s, qbar), written out
         m_air = qbar * self._k_cm * (self._cm0 + self._cm_alpha * (s.alpha_deg - self._cm_a0)) if c.known_airframe else 0.0
-        # the bare airframe's sideslip moments (known_sideslip; zero otherwise)
+        # the bare airframe's sideslip moments (known_sideslip: the rolling one with "roll", both with
+        # "roll+yaw"; zero otherwise)
         l_air = qbar * self._k_lb * s.beta_deg
         n_air = qbar * self._k_nb * s.beta_deg
         L_c = ff[2] + dp - cp - l_air + (gs if c.scaled_roll else 1.0) * c.k_p * sp
