@@ -30,17 +30,6 @@ from flightctl.analysis.workers import check_jobs, worker_pool  # noqa: E402
 BANK_LIMIT_DEG = 5.0  # flightctl.analysis.metrics.TOUCHDOWN_LIMITS
 
 
-def seeds_of(text: str) -> list[int]:
-    a, _, b = text.partition("-")
-    try:
-        lo, hi = int(a), int(b or a)
-    except ValueError:
-        raise SystemExit(f"roll_authority: --seeds {text!r}: give A-B with 0 <= A <= B") from None
-    if not 0 <= lo <= hi <= 2**31 - 1 or hi - lo > 1000:
-        raise SystemExit(f"roll_authority: --seeds {text!r}: give A-B with 0 <= A <= B, at most 1,001 seeds")
-    return list(range(lo, hi + 1))
-
-
 def fly_one(job) -> dict:
     scenario, controller, seed = job
     from flightctl.analysis.authority import demand_summary, sideslip_demand
@@ -92,15 +81,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", default="dryden-moderate,dryden-light")
     ap.add_argument("--controllers", default="smc,pid")
-    ap.add_argument("--seeds", default="1001-1020")
+    ap.add_argument("--seeds", default="1001-1020", help="1-20, 1,4,9 or 1-5,10 (default 1001-1020)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--json", default=None, help="also write the rows and the table to this file")
     args = ap.parse_args(argv)
-    seeds = seeds_of(args.seeds)
+    from flightctl.analysis.sweep import parse_seeds
     from flightctl.control import autopilot_names, parse_controllers
     from flightctl.flight.scenario import load_scenarios
 
     try:
+        seeds = parse_seeds(args.seeds)
         check_jobs(args.jobs)
         controllers = parse_controllers(args.controllers)
         unknown = [c for c in controllers if c not in autopilot_names()]
