@@ -8,6 +8,7 @@ The known rate is zero-order held over each step, as a controller would hold it.
 
 import math
 
+import numpy as np
 import pytest
 
 from flightctl.control.smc.observers import RelaySMDO, SuperTwistingSMDO, super_twisting_gains
@@ -195,3 +196,21 @@ def test_bad_relay_parameters_and_step_raise():
     obs.reset(0.0)
     with pytest.raises(ValueError, match="dt"):
         obs.step(0.0, 0.0, 0.0)
+
+
+def test_step_implicit_is_step_once_its_checks_have_passed():
+    # the hot path (flightctl.control.smc_autopilot._Channel) advances the observer with
+    # step_implicit once takes_step_implicit says step would do exactly that: the same numbers
+    a, b = SuperTwistingSMDO(3.0), SuperTwistingSMDO(3.0)
+    assert not a.takes_step_implicit(1 / 60)  # not initialized
+    a.reset(0.1, 0.2)
+    b.reset(0.1, 0.2)
+    assert not a.takes_step_implicit(1 / 60)  # sample time not checked yet
+    a.step(0.1, 0.0, 1 / 60)
+    b.step(0.1, 0.0, 1 / 60)
+    assert a.takes_step_implicit(1 / 60) and not a.takes_step_implicit(1 / 120)
+    rng = np.random.default_rng(3)
+    for x, k in rng.normal(0.0, 0.05, size=(300, 2)):
+        assert a.step(float(x), float(k), 1 / 60) == b.step_implicit(float(x), float(k), 1 / 60)
+        assert (a.z, a.eta, a.s, a.omega, a.d_hat, a.x_prev) == (b.z, b.eta, b.s, b.omega, b.d_hat, b.x_prev)
+    assert not SuperTwistingSMDO(3.0, substeps=2).takes_step_implicit(1 / 60)

@@ -286,7 +286,7 @@ class _Reference:
 class _Channel:
     """One SMC/SMDO channel: sliding variable, observer, filtered estimate."""
 
-    __slots__ = ("obs", "tau", "ramp", "sigma", "d_f", "d_1", "d_2", "lam", "_dt", "_h2l1", "_hl0", "_hl1")
+    __slots__ = ("obs", "tau", "ramp", "sigma", "d_f", "d_1", "d_2", "lam", "_dt")
 
     def __init__(self, L: float, tau: float, ramp: bool = False):
         self.obs = SuperTwistingSMDO(L)
@@ -295,7 +295,7 @@ class _Channel:
         self.sigma = 0.0
         self.d_f = self.d_1 = self.d_2 = 0.0
         self.lam = 0.0  # the known part lambda held over the coming interval
-        self._dt = None  # the sample time of the observer step written out in update, and its products
+        self._dt = None  # a sample time at which the observer's step may skip its checks
 
     def reset(self, sigma: float, d0: float) -> None:
         self.obs.reset(sigma, d0)
@@ -309,37 +309,12 @@ class _Channel:
         (its time constant is tau / scale)."""
         self.sigma = sigma
         obs = self.obs
-        if dt == self._dt:
-            # SuperTwistingSMDO.step for its single implicit sub-step (the default observer, its
-            # sample time checked), written out: the same arithmetic, products of dt kept per dt
-            h = dt
-            z, eta = obs.z, obs.eta
-            s_t = sigma + z - h * (known_rate + eta)
-            a = abs(s_t)
-            h2l1 = self._h2l1
-            if a <= h2l1:
-                eta += s_t / h
-                s = 0.0
-                v = eta
-            else:
-                sg = 1.0 if s_t > 0.0 else -1.0
-                hl0 = self._hl0
-                w = 0.5 * (-hl0 + math.sqrt(hl0 * hl0 + 4.0 * (a - h2l1)))
-                s = sg * w * w
-                eta += self._hl1 * sg
-                v = obs.lambda0 * w * sg + eta
-            obs.z = z + h * (-known_rate - v)
-            obs.eta = eta
-            obs.s = s
-            obs.omega = obs.d_hat = v
-            obs.x_prev = sigma
+        if dt == self._dt:  # obs.step without its checks, which passed at this dt
+            v = obs.step_implicit(sigma, known_rate, dt)
         else:
             v = obs.step(sigma, known_rate, dt)
-            if obs._one_implicit_step and obs.initialized and dt == obs._dt_checked and type(dt) is float:
+            if obs.takes_step_implicit(dt) and type(dt) is float:
                 self._dt = dt
-                self._h2l1 = dt * dt * obs.lambda1
-                self._hl0 = dt * obs.lambda0
-                self._hl1 = dt * obs.lambda1
         tau = self.tau / scale
         if tau <= 0.0:
             self.d_f = v
@@ -537,14 +512,7 @@ class SmcAutopilot:
         # feed-forward of the commands' rates: the models' own rates, or the raw rates smoothed
         ff[0] = self.ref_nz.v if c.nz_ref_wn > 0.0 else ff[0] + a_ff * (rn - ff[0])
         ff[1] = self.ref_phi.v if c.phi_ref_wn > 0.0 else ff[1] + a_ff * (rp - ff[1])
-        # _known_outer(s, b_q), written out
-        if c.known_kinematics:
-            ph = s.phi_deg * DEG
-            cph = math.cos(ph)
-            f_nz = -b_q * G0_FPS2 / u * (s.nz_g - math.cos(s.gamma_deg * DEG) * cph)
-            f_phi = math.tan(s.theta_deg * DEG) * cph * s.r_rps
-        else:
-            f_nz = f_phi = 0.0
+        f_nz, f_phi = self._known_outer(s, b_q)
         a1 = ff[0] - f_nz + d_nz + gs * c.k_nz * sig_nz
         a2 = ff[1] - f_phi + d_phi + c.k_phi * sig_phi
         det = b_p * c22 - b_q * c21
@@ -595,8 +563,7 @@ class SmcAutopilot:
         cp = self._k_cp * q_rps * r_rps
         cq = self._k_cq * p_rps * r_rps
         cr = self._k_cr * p_rps * q_rps
-        # _airframe_qdot(s, qbar), written out
-        m_air = qbar * self._k_cm * (self._cm0 + self._cm_alpha * (s.alpha_deg - self._cm_a0)) if c.known_airframe else 0.0
+        m_air = self._airframe_qdot(s, qbar)
         # the bare airframe's sideslip moments (known_sideslip: the rolling one with "roll", both with
         # "roll+yaw"; zero otherwise)
         l_air = qbar * self._k_lb * s.beta_deg

@@ -20,8 +20,7 @@ The parts (:mod:`flightctl.flight.parts`), in the order they run within a physic
 
 then JSBSim's step k, then the state: the whole state (``Simulation.read_state``) if a part that
 reads it (sensors, recorder) is due at the next step, otherwise nothing, and the monitor
-(touchdown, crash and divergence at their exact physics step; the end of the flight; between full
-reads only where it can act, below its contact gate or once the flight has left running). So a command
+(touchdown, crash and divergence at their exact physics step; the end of the flight). So a command
 computed at step k reaches JSBSim in step k, and guidance and autopilots see the same states at the
 same steps whatever the recording rate. The run stops at touchdown plus ``rollout_s``, on crash or
 divergence, or at ``t_max_s``.
@@ -42,7 +41,7 @@ import numpy as np
 
 from flightctl import __version__
 from flightctl.control.allocation import make_allocator
-from flightctl.flight.events import RUNNING, TIMEOUT
+from flightctl.flight.events import TIMEOUT
 from flightctl.flight.initial import apply_dispersions, check_initial_condition, initial_condition
 from flightctl.flight.parts.autopilot import AllocatorPart, AutopilotPart
 from flightctl.flight.parts.base import FlightContext
@@ -139,11 +138,6 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
 
     k_next, k_truth = reschedule()
     sim_step, read_state, monitor_step = sim.step, sim.read_state, monitor.step
-    # Between full reads the monitor has nothing to do while the flight runs and the CG is above its
-    # contact gate (MonitorPart.step): the loop reads that gate's height itself and calls the monitor
-    # only below it, at full reads, and after its status has left RUNNING (the rollout's clock).
-    mon, get_h_sl, h_gate, running = monitor.monitor, sim.get_h_sl, monitor.h_gate_sl_ft, RUNNING
-    watching = mon.status != running
     k = 0
     while True:
         if k >= k_next:
@@ -156,17 +150,12 @@ def fly(scenario, autopilot, guidance=None, config: FlightConfig | None = None, 
             break
         sim_step()
         k += 1
-        if k >= k_truth:
+        fresh = k >= k_truth
+        if fresh:
             read_state(truth)
-            if monitor_step(k, True):
-                timed_out = False
-                break
-            watching = mon.status != running
-        elif watching or get_h_sl() < h_gate:
-            if monitor_step(k, False):
-                timed_out = False
-                break
-            watching = mon.status != running
+        if monitor_step(k, fresh):
+            timed_out = False
+            break
     # t_max_s reached (also during a rollout: the flight did not finish)
     status = TIMEOUT if timed_out else monitor.status
     columns = recorder.columns()

@@ -166,9 +166,10 @@ class SuperTwistingSMDO:
         self.d_hat = self.eta
         self.initialized = True
 
-    def _step_implicit(self, x_j: float, known: float, h: float) -> float:
-        """One implicit sub-step over the whole interval (substeps == 1): the loop of :meth:`step`
-        for n = 1."""
+    def step_implicit(self, x_j: float, known: float, h: float) -> float:
+        """One implicit sub-step over the whole interval: :meth:`step` for an implicit observer with
+        one sub-step, once it is initialized and ``h`` is a sample time it has checked
+        (:meth:`takes_step_implicit`), without those checks (a caller's hot path)."""
         z, eta, s, omega = _implicit_substep(x_j, self.z, self.eta, known, h, self.lambda0, self.lambda1)
         self.z = z
         self.eta = eta
@@ -177,6 +178,11 @@ class SuperTwistingSMDO:
         self.d_hat = omega
         self.x_prev = x_j
         return omega
+
+    def takes_step_implicit(self, dt: float) -> bool:
+        """Whether :meth:`step` over ``dt`` is :meth:`step_implicit`: implicit, one sub-step,
+        initialized, and ``dt`` the sample time last checked."""
+        return self._one_implicit_step and self.initialized and dt == self._dt_checked
 
     def step(self, x_meas: float, f_plus_bu: float, dt: float) -> float:
         """Advance over the elapsed ``dt`` and return ``d_hat`` at this sample.
@@ -192,7 +198,7 @@ class SuperTwistingSMDO:
         if dt != self._dt_checked:  # the sample time is checked when it changes, not every step
             dt = self._dt_checked = _check_dt(dt)
         if self._one_implicit_step:
-            return self._step_implicit(x_meas, float(f_plus_bu), dt)
+            return self.step_implicit(x_meas, float(f_plus_bu), dt)
         n = self.substeps
         h = dt / n
         known = float(f_plus_bu)

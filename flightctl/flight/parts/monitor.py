@@ -1,13 +1,10 @@
 """The monitor part: the events monitor after every physics step, and the end of the flight.
 
-It runs after JSBSim's step, at every physics step at which it can act. Where the loop has read the
-full state it updates the monitor with it (divergence at those steps), with the contact flags once
-the CG is within reach of a contact point; between them it reads only the geodetic height, and the
-contact flags once the CG is that low, so touchdown and crash are found at their exact physics step.
-It ends the flight on a crash or divergence, or ``rollout_s`` after the main-gear touchdown. Between
-full reads, while the flight runs and the CG is above the contact gate (``h_gate_sl_ft``), a step
-can do nothing, and the loop (:func:`flightctl.flight.loop.fly`) skips the call: it reads the same
-height itself.
+It runs at every physics step, after JSBSim's. Where the loop has read the full state it updates the
+monitor with it (divergence at those steps), with the contact flags once the CG is within reach of
+a contact point; between them it reads only the geodetic height, and the contact flags once the CG
+is that low, so touchdown and crash are found at their exact physics step. It ends the flight on a
+crash or divergence, or ``rollout_s`` after the main-gear touchdown.
 """
 
 from __future__ import annotations
