@@ -16,6 +16,7 @@ that missed it against those that did not.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 from pathlib import Path
@@ -30,16 +31,23 @@ from flightctl.analysis.workers import check_jobs, worker_pool  # noqa: E402
 BANK_LIMIT_DEG = 5.0  # flightctl.analysis.metrics.TOUCHDOWN_LIMITS
 
 
+@functools.lru_cache(maxsize=1)
+def nasa_model():
+    """NASA's DAVE-ML model, read once per worker process."""
+    from flightctl.core.resources import aircraft_dir
+    from flightctl.vehicle import daveml
+
+    return daveml.load(aircraft_dir() / "hl20" / "source" / "HL20_aero.dml")
+
+
 def fly_one(job) -> dict:
     scenario, controller, seed = job
     from flightctl.analysis.authority import demand_summary, sideslip_demand
     from flightctl.control import make_autopilot
-    from flightctl.core.resources import aircraft_dir
     from flightctl.flight.loop import fly
     from flightctl.flight.scenario import apply_overrides, load_scenario
-    from flightctl.vehicle import daveml
 
-    model = daveml.load(aircraft_dir() / "hl20" / "source" / "HL20_aero.dml")
+    model = nasa_model()
     r = fly(apply_overrides(load_scenario(scenario), [f"seed={seed}"]), make_autopilot(controller))
     d = sideslip_demand(model, r.columns)
     td = r.summary.get("touchdown") or {}
@@ -48,6 +56,8 @@ def fly_one(job) -> dict:
 
 
 def table(rows: list[dict]) -> list[dict]:
+    from flightctl.analysis.authority import demand_summary
+
     out = []
     for key in dict.fromkeys((r["scenario"], r["controller"]) for r in rows):
         sel = [r for r in rows if (r["scenario"], r["controller"]) == key]
@@ -56,8 +66,6 @@ def table(rows: list[dict]) -> list[dict]:
         miss = [r for r in sel if r["touchdown_phi_deg"] is not None and abs(r["touchdown_phi_deg"]) > BANK_LIMIT_DEG]
         ok = [r for r in sel if r["touchdown_phi_deg"] is not None and abs(r["touchdown_phi_deg"]) <= BANK_LIMIT_DEG]
         mean = lambda rs: float(np.mean([r["over_half"] for r in rs if r["over_half"] is not None])) if rs else None  # noqa: E731
-        from flightctl.analysis.authority import demand_summary
-
         out.append({"scenario": key[0], "controller": key[1], "flights": len(sel), **demand_summary(pooled),
                     "touchdown_phi_rms_deg": float(np.sqrt(np.mean(np.square(phis)))) if phis else None,
                     "bank_misses": len(miss), "over_half_bank_miss": mean(miss), "over_half_bank_ok": mean(ok)})
