@@ -65,7 +65,7 @@ SPACES: dict[str, tuple[Param, ...]] = {
     # command prefilter (flightctl.control.pid.PidAutopilot); *_low: further factors at the
     # schedule's low-speed end (the flare), fading out by 280 KEAS
     "pid": (
-        Param("kn", 0.5, 2.5, 1.07), Param("kn_low", 0.5, 3.0, 1.41), Param("ki_low", 0.5, 3.0, 1.47),
+        Param("kn", 0.5, 2.5, 1.07), Param("kn_low", 0.5, 3.0, 1.7), Param("ki_low", 0.5, 3.0, 1.47),
         Param("kq_low", 0.6, 2.0, 0.826), Param("kphi", 0.5, 2.0, 0.964), Param("kp", 0.5, 2.0, 1.03),
         Param("nz_rate_gps", 0.5, 4.0, 0.867),
     ),
