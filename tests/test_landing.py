@@ -18,13 +18,13 @@ from flightctl.flight.scenario import load_scenario
 # platform before this one: t 316.475 s, 2.46 ft/s, 200.6 KEAS, x 2,443 ft; on this one 316.458 s,
 # 2.35 ft/s, 202.8 KEAS, x 2,438 ft), and the comparison is skipped.
 NOMINAL_SMC_TOUCHDOWN = {
-    "t_s": 316.31666666666666,
-    "sink_rate_fps": 2.328782724156113,
-    "keas_kt": 197.68657885588382,
-    "x_rwy_ft": 2390.677439212833,
-    "y_rwy_ft": -2.48207593035454,
-    "phi_deg": -0.8404639186585743,
-    "beta_deg": -0.11165169770408759,
+    "t_s": 316.46666666666664,
+    "sink_rate_fps": 2.5016144517698393,
+    "keas_kt": 200.7232697376901,
+    "x_rwy_ft": 2441.854739958078,
+    "y_rwy_ft": 0.7202100908452849,
+    "phi_deg": -0.09189436242660105,
+    "beta_deg": 0.7303457788953751,
 }
 
 

@@ -167,16 +167,19 @@ def test_onboard_direct_lift_against_jsbsim(sim):
 def test_known_sideslip_moments_act_at_once_with_the_onboard_derivatives(sim):
     """known_sideslip: a sideslip that appears between two steps changes the roll (and with
     "roll+yaw" the yaw) acceleration command at once, by the bare airframe's moment from the onboard
-    Cl_beta (Cn_beta): L_c -= qbar S b Cl_beta beta / Ixx, N_c -= qbar S b Cn_beta beta / Izz,
-    while the observers, reset at zero sideslip, are the same in every configuration; "off", the
-    commands do not see it yet. The default is "roll"."""
+    Cl_beta (Cn_beta): L_c -= qbar S b Cl_beta beta / Ixx, N_c -= qbar S b Cn_beta beta / Izz (all
+    of it with known_sideslip_fraction 1, half with the default 0.5), while the observers, reset at
+    zero sideslip, are the same in every configuration; "off", the commands do not see it yet. The
+    default is "roll" at half."""
     assert SmcConfig().known_sideslip == "roll"
+    assert SmcConfig().known_sideslip_fraction == 0.5
     tr = trim_glide(sim, h_rwy_ft=3000, keas_kt=220)
     st = sim.read_state(VehicleState())
     cmd = GuidanceCommand(nz_cmd_g=st.nz_g, phi_cmd_deg=0.0, speedbrake_cmd_deg=15.0)
     out = {}
-    for known in ("off", "roll", "roll+yaw"):
-        ap = SmcAutopilot(SmcConfig(known_sideslip=known))
+    for known in ("off", "roll", "roll+yaw", "half"):
+        cfg = SmcConfig(known_sideslip="roll") if known == "half" else SmcConfig(known_sideslip=known, known_sideslip_fraction=1.0)
+        ap = SmcAutopilot(cfg)
         ap.trim_virtual_deg = (tr.wing_flap_deg, 0.0, 0.0)
         s0 = sim.read_state(VehicleState())
         ap.reset(s0, cmd)
@@ -192,6 +195,11 @@ def test_known_sideslip_moments_act_at_once_with_the_onboard_derivatives(sim):
         assert out[known][1] == out["off"][1]
     assert out["roll+yaw"][2] - out["off"][2] == pytest.approx(-k * cnb / c.izz, rel=1e-9)
     assert out["roll"][2] == out["off"][2]
+    assert out["half"][0] - out["off"][0] == pytest.approx(-0.5 * k * clb / c.ixx, rel=1e-9)
+    assert out["half"][1:] == out["off"][1:]
     assert -k * clb / c.ixx > 0.1  # 3 deg is worth more than 0.1 rad/s^2 of roll acceleration here
     with pytest.raises(SmcConfigError, match="known_sideslip"):
         SmcAutopilot(SmcConfig(known_sideslip=True))
+    for bad in (0.0, -0.5, 1.5):
+        with pytest.raises(SmcConfigError, match="known_sideslip_fraction"):
+            SmcAutopilot(SmcConfig(known_sideslip_fraction=bad))

@@ -121,6 +121,11 @@ class SmcConfig:
     # "roll+yaw" the yawing moment in the r channel as well (which then cancels the airframe's
     # weathervane stability at once, and the sideslip grows); "off" neither (docs/smc_autopilot.md)
     known_sideslip: str = "roll"
+    # the share of those moments taken as known; the rest is left to the observers. With all of it
+    # (1.0, flightctl 0.9.0) the sideslip-to-roll path's gain closed a roll-yaw oscillation in the
+    # flare with a body flap jammed and the constrained allocator (jam campaign 33 -> 19 of 60 inside
+    # every limit); half of it keeps the gain in turbulence (docs/smc_autopilot.md)
+    known_sideslip_fraction: float = 0.5
     # the outer channels' known rate from the *commanded* body rates [p_c, q_c] (so that the outer
     # observers also estimate, and the outer loop corrects, the inner loop's tracking error), back to
     # the measured rates while a rate command or a virtual surface saturates (anti-windup). Off: it
@@ -223,6 +228,9 @@ class SmcConfig:
         if self.known_sideslip not in KNOWN_SIDESLIP:
             raise SmcConfigError(f"SMC/SMDO: known_sideslip = {self.known_sideslip!r}: one of "
                                  f"{', '.join(KNOWN_SIDESLIP)}")
+        if not 0.0 < self.known_sideslip_fraction <= 1.0:
+            raise SmcConfigError(f"SMC/SMDO: known_sideslip_fraction = {self.known_sideslip_fraction} is out of "
+                                 "range (0, 1]")
         if not self.ff_tau_s >= 0.0:
             raise SmcConfigError(f"SMC/SMDO: ff_tau_s = {self.ff_tau_s} must be >= 0 (0: no feed-forward)")
         for name in ("nz_ref_wn", "phi_ref_wn"):
@@ -397,8 +405,9 @@ class SmcAutopilot:
             self._cm_a0, self._cm0, self._cm_alpha = a0, cm0, m.cm_cg(s.mach, a0 + 1.0, sb_deg) - cm0
         if c.known_sideslip != "off":
             clb, cnb = m.beta_derivatives_per_deg(s.mach, s.alpha_deg, sb_deg)
-            self._k_lb = c.area_ft2 * m.b_ft * clb / c.ixx
-            self._k_nb = c.area_ft2 * m.b_ft * cnb / c.izz if c.known_sideslip == "roll+yaw" else 0.0
+            f = c.known_sideslip_fraction
+            self._k_lb = f * (c.area_ft2 * m.b_ft * clb / c.ixx)
+            self._k_nb = f * (c.area_ft2 * m.b_ft * cnb / c.izz) if c.known_sideslip == "roll+yaw" else 0.0
         self._sched_left = self._sched_every
 
     def _outer_matrix(self, s: VehicleState, sb_deg: float) -> tuple[float, float, float, float]:
