@@ -176,9 +176,10 @@ def test_known_sideslip_moments_act_at_once_with_the_onboard_derivatives(sim):
     tr = trim_glide(sim, h_rwy_ft=3000, keas_kt=220)
     st = sim.read_state(VehicleState())
     cmd = GuidanceCommand(nz_cmd_g=st.nz_g, phi_cmd_deg=0.0, speedbrake_cmd_deg=15.0)
+    configs = {known: SmcConfig(known_sideslip=known, known_sideslip_fraction=1.0) for known in ("off", "roll", "roll+yaw")}
+    configs["half"] = SmcConfig()  # the default: "roll" at half
     out = {}
-    for known in ("off", "roll", "roll+yaw", "half"):
-        cfg = SmcConfig(known_sideslip="roll") if known == "half" else SmcConfig(known_sideslip=known, known_sideslip_fraction=1.0)
+    for known, cfg in configs.items():
         ap = SmcAutopilot(cfg)
         ap.trim_virtual_deg = (tr.wing_flap_deg, 0.0, 0.0)
         s0 = sim.read_state(VehicleState())
