@@ -14,4 +14,4 @@ the layers below it (enforced by ``tests/test_architecture.py``):
   core         state records and frames, runway, atmosphere, packaged resources (pure)
 """
 
-__version__ = "0.10.0"
+__version__ = "0.11.0"

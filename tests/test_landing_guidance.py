@@ -69,7 +69,11 @@ class _Wind:
 @pytest.mark.parametrize("hw, dx, dv", [
     (10.0, 10.0 * pr.K_AIM_FT_PER_KT, 10.0 * pr.K_V_HEADWIND),
     (40.0, min(40.0 * pr.K_AIM_FT_PER_KT, pr.DX_AIM_MAX_FT), pr.DV_HEADWIND_MAX_KT),
-    (-25.0, -25.0 * pr.K_AIM_FT_PER_KT, 0.0),  # a tailwind moves the aim point back, no speed reduction
+    # a tailwind moves the aim point back; beyond the 5-kt deadband it lowers the speed targets 1 kt
+    # per kt, at most 6 kt (profiles.K_V_TAILWIND, TAILWIND_DEADBAND_KT, DV_TAILWIND_MAX_KT)
+    (-4.0, -4.0 * pr.K_AIM_FT_PER_KT, 0.0),
+    (-8.0, -8.0 * pr.K_AIM_FT_PER_KT, -3.0),
+    (-25.0, -25.0 * pr.K_AIM_FT_PER_KT, -6.0),
 ])
 def test_wind_allowance_and_its_freeze(hw, dx, dv):
     al = AutolandGuidance(wind=_Wind(hw))

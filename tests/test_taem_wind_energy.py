@@ -33,7 +33,7 @@ def _v(r):
 
 def _allowance_ft(headwind_kt):
     v0 = pr.KEAS_OGS_KT * FPS_PER_KT
-    dv = min(max(pr.K_V_HEADWIND * headwind_kt, 0.0), pr.DV_HEADWIND_MAX_KT) * FPS_PER_KT
+    dv = pr.headwind_speed_allowance_kt(headwind_kt) * FPS_PER_KT  # (test_landing_guidance checks it)
     return ((v0 + dv) ** 2 - v0 ** 2) / (2.0 * G * pr.SIGMA_ALLOWANCE)
 
 

@@ -63,7 +63,7 @@ class AutolandGuidance:
         self.h_ref_ft = 0.0
         self.hdot_ref_fps = 0.0
         self.dx_aim_ft = 0.0  # the geometry's shift along the runway for the wind (+ toward the runway end)
-        self.dv_kt = 0.0  # the speed targets' headwind allowance
+        self.dv_kt = 0.0  # the speed targets' wind allowance (negative: a tailwind)
         self.wind_frozen = False
         self.vx_prev = None
         self.vxdot_fps2 = 0.0  # the ground speed's rate along the runway, filtered (TAU_DECEL_S)

@@ -39,12 +39,18 @@ SB_RATE_DPS = 10.0
 # speed targets from the OGS on gain K_V_HEADWIND kt per kt of headwind, up to DV_HEADWIND_MAX_KT
 # (a headwind that dies toward the ground takes that much airspeed with it, and flying the same
 # ground path in a steady headwind is a shallower glide through the air: both cost speed at the
-# touchdown; a tailwind gets no reduction, the speedbrake takes the excess); both are frozen below
-# H_AIM_FREEZE_FT, above the preflare
+# touchdown); a tailwind beyond TAILWIND_DEADBAND_KT lowers them K_V_TAILWIND kt per kt of the rest,
+# at most DV_TAILWIND_MAX_KT (the same ground path in a tailwind is a steeper glide through the air,
+# and the vehicle reached the touchdown 4-5 kt fast in 10-25 kt of it, docs/landing.md 0.11.0; the
+# deadband keeps calm air and turbulence alone, whose estimate wanders by a few kt, on the nominal
+# targets); all are frozen below H_AIM_FREEZE_FT, above the preflare
 K_AIM_FT_PER_KT = 15.0
 DX_AIM_MAX_FT = 1500.0
 K_V_HEADWIND = 1.0
 DV_HEADWIND_MAX_KT = 25.0
+K_V_TAILWIND = 1.0
+DV_TAILWIND_MAX_KT = 6.0
+TAILWIND_DEADBAND_KT = 5.0
 H_AIM_FREEZE_FT = 1500.0
 WIND_TAU_S = 5.0
 # ... and a headwind steepens the outer glideslope over the ground (chosen at the A/L handover, same aim
@@ -225,7 +231,11 @@ def energy_nominal_slope(rtg_ft: float) -> tuple[float, float]:
 
 
 def headwind_speed_allowance_kt(headwind_kt: float) -> float:
-    """The A/L speed targets' allowance for an estimated headwind (none for a tailwind), kt."""
+    """The A/L speed targets' allowance for an estimated headwind (kt, negative: a tailwind): up to
+    DV_HEADWIND_MAX_KT for a headwind, down to -DV_TAILWIND_MAX_KT for a tailwind beyond
+    TAILWIND_DEADBAND_KT, 0 in between."""
+    if headwind_kt < -TAILWIND_DEADBAND_KT:
+        return max(K_V_TAILWIND * (headwind_kt + TAILWIND_DEADBAND_KT), -DV_TAILWIND_MAX_KT)
     dv = K_V_HEADWIND * headwind_kt
     return 0.0 if dv < 0.0 else min(dv, DV_HEADWIND_MAX_KT)
 

@@ -119,7 +119,7 @@ class TaemGuidance:
         straight leg (psi_leg_deg).  Over WIND_ENERGY_STEPS intervals of E_nom's slope each is scaled by
         V/V_g - 1, V = sqrt(2g(E_nom - h_ref)) the profile's true airspeed and
         V_g = sqrt(V^2 - w_cross^2) - w_head the ground speed along that heading; plus the kinetic
-        energy of the A/L headwind speed allowance.  0 without a wind estimator."""
+        energy of the A/L speed allowance (negative in a tailwind).  0 without a wind estimator."""
         w = self.wind
         if w is None:
             return 0.0
