@@ -41,9 +41,9 @@ SB_RATE_DPS = 10.0
 # ground path in a steady headwind is a shallower glide through the air: both cost speed at the
 # touchdown); a tailwind beyond TAILWIND_DEADBAND_KT lowers them K_V_TAILWIND kt per kt of the rest,
 # at most DV_TAILWIND_MAX_KT (the same ground path in a tailwind is a steeper glide through the air,
-# and the vehicle reached the touchdown 4-5 kt fast in 10-25 kt of it, docs/landing.md 0.11.0; the
-# deadband keeps calm air and turbulence alone, whose estimate wanders by a few kt, on the nominal
-# targets); all are frozen below H_AIM_FREEZE_FT, above the preflare
+# and in 10-25 kt of it the vehicle touched down 2-6 kt faster than in calm air, docs/landing.md
+# 0.11.0; the deadband keeps calm air and turbulence alone, whose estimate wanders by a few kt, on
+# the nominal targets); all are frozen below H_AIM_FREEZE_FT, above the preflare
 K_AIM_FT_PER_KT = 15.0
 DX_AIM_MAX_FT = 1500.0
 K_V_HEADWIND = 1.0
