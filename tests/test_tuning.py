@@ -40,13 +40,18 @@ def test_every_space_holds_its_defaults_inside_its_bounds():
             assert p.lo < p.default < p.hi, (name, p)
             assert p.from_unit(p.to_unit(p.default)) == pytest.approx(p.default, rel=1e-12)
         T.make(name, {p.name: p.default for p in space})  # the defaults are a valid autopilot
-    # the spaces' defaults are the shipped autopilots
+    # the spaces start from the shipped autopilots (their defaults are read from SmcConfig and the
+    # PID's TUNED_* factors); the PID's parameter names map onto its gain factors and prefilter
     from flightctl.control import make_autopilot
 
-    assert T.make("smc", {}).cfg == make_autopilot("smc").cfg
-    pid, shipped = T.make("pid", {}), make_autopilot("pid")
+    pid, shipped = T.make("pid", {p.name: p.default for p in T.SPACES["pid"]}), make_autopilot("pid")
     assert (pid.gain_scales, pid.low_speed_gain_scales, pid.nz_rate_gps) == (
         shipped.gain_scales, shipped.low_speed_gain_scales, shipped.nz_rate_gps)
+    from flightctl.control.pid import TUNED_LOW_SPEED_GAIN_SCALES, PidAutopilot
+
+    moved = T.make("pid", {"kn_low": 2.0, "kq_low": 0.7})
+    want = PidAutopilot(low_speed_gain_scales=dict(TUNED_LOW_SPEED_GAIN_SCALES, kn=2.0, kq=0.7))
+    assert moved.low_speed_gain_scales == want.low_speed_gain_scales != shipped.low_speed_gain_scales
 
 
 def test_refused_configuration_costs_w_refused_without_flying():

@@ -53,23 +53,34 @@ class Param:
         return self.lo + u * (self.hi - self.lo)
 
 
-SPACES: dict[str, tuple[Param, ...]] = {
-    # SMC/SMDO: the outer and inner sliding-surface gains of the pitch and roll channels, the pitch
-    # estimate filters, the command models' frequencies (flightctl.control.smc_autopilot.SmcConfig)
-    "smc": (
-        Param("k_nz", 0.7, 2.2, 1.3), Param("k_q", 1.8, 4.5, 2.5), Param("tau_q", 0.1, 0.45, 0.25),
-        Param("k_phi", 0.7, 2.2, 1.4), Param("k_p", 2.0, 5.0, 3.0), Param("nz_ref_wn", 2.5, 8.0, 5.0),
-        Param("phi_ref_wn", 1.5, 6.0, 3.0),
-    ),
-    # PID: factors on the designed gain schedule (flightctl/control/data/pid_gains.json) and the
-    # command prefilter (flightctl.control.pid.PidAutopilot); *_low: further factors at the
-    # schedule's low-speed end (the flare), fading out by 280 KEAS
-    "pid": (
-        Param("kn", 0.5, 2.5, 1.07), Param("kn_low", 0.5, 3.0, 1.7), Param("ki_low", 0.5, 3.0, 1.47),
-        Param("kq_low", 0.6, 2.0, 0.826), Param("kphi", 0.5, 2.0, 0.964), Param("kp", 0.5, 2.0, 1.03),
-        Param("nz_rate_gps", 0.5, 4.0, 0.867),
-    ),
-}
+def _spaces() -> dict[str, tuple[Param, ...]]:
+    """The search spaces, each starting from the shipped autopilot's values (one definition: the
+    SMC/SMDO's SmcConfig defaults, the PID's TUNED_* factors)."""
+    from flightctl.control import pid as P
+    from flightctl.control.smc_autopilot import SmcConfig
+
+    smc, low = SmcConfig(), P.TUNED_LOW_SPEED_GAIN_SCALES
+    return {
+        # SMC/SMDO: the outer and inner sliding-surface gains of the pitch and roll channels, the pitch
+        # estimate filters, the command models' frequencies (flightctl.control.smc_autopilot.SmcConfig)
+        "smc": (
+            Param("k_nz", 0.7, 2.2, smc.k_nz), Param("k_q", 1.8, 4.5, smc.k_q), Param("tau_q", 0.1, 0.45, smc.tau_q),
+            Param("k_phi", 0.7, 2.2, smc.k_phi), Param("k_p", 2.0, 5.0, smc.k_p),
+            Param("nz_ref_wn", 2.5, 8.0, smc.nz_ref_wn), Param("phi_ref_wn", 1.5, 6.0, smc.phi_ref_wn),
+        ),
+        # PID: factors on the designed gain schedule (flightctl/control/data/pid_gains.json) and the
+        # command prefilter (flightctl.control.pid.PidAutopilot); *_low: further factors at the
+        # schedule's low-speed end (the flare), fading out by 280 KEAS
+        "pid": (
+            Param("kn", 0.5, 2.5, P.TUNED_GAIN_SCALES["kn"]), Param("kn_low", 0.5, 3.0, low["kn"]),
+            Param("ki_low", 0.5, 3.0, low["ki"]), Param("kq_low", 0.6, 2.0, low["kq"]),
+            Param("kphi", 0.5, 2.0, P.TUNED_GAIN_SCALES["kphi"]), Param("kp", 0.5, 2.0, P.TUNED_GAIN_SCALES["kp"]),
+            Param("nz_rate_gps", 0.5, 4.0, P.TUNED_NZ_RATE_GPS),
+        ),
+    }
+
+
+SPACES: dict[str, tuple[Param, ...]] = _spaces()
 PID_GAIN_NAMES = ("kn", "ki", "kq", "kphi", "kp")
 
 
