@@ -40,10 +40,12 @@ def test_every_space_holds_its_defaults_inside_its_bounds():
             assert p.lo < p.default < p.hi, (name, p)
             assert p.from_unit(p.to_unit(p.default)) == pytest.approx(p.default, rel=1e-12)
         T.make(name, {p.name: p.default for p in space})  # the defaults are a valid autopilot
-    # the spaces start from the shipped autopilots (their defaults are read from SmcConfig and the
-    # PID's TUNED_* factors); the PID's parameter names map onto its gain factors and prefilter
+    # the spaces start from the shipped autopilots, as the registry builds them (the defaults are read
+    # from SmcConfig and the PID's TUNED_* factors); the PID's parameter names map onto its gain
+    # factors and prefilter
     from flightctl.control import make_autopilot
 
+    assert T.make("smc", {p.name: p.default for p in T.SPACES["smc"]}).cfg == make_autopilot("smc").cfg
     pid, shipped = T.make("pid", {p.name: p.default for p in T.SPACES["pid"]}), make_autopilot("pid")
     assert (pid.gain_scales, pid.low_speed_gain_scales, pid.nz_rate_gps) == (
         shipped.gain_scales, shipped.low_speed_gain_scales, shipped.nz_rate_gps)

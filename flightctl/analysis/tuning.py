@@ -26,6 +26,9 @@ import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
+from flightctl.control import pid as P
+from flightctl.control.smc_autopilot import SmcAutopilot, SmcConfig
+
 APPROACH_START = ("initial.x_rwy_ft=-33975.0", "initial.y_rwy_ft=0.0", "initial.h_rwy_ft=10000.0",
                   "initial.psi_rwy_deg=0.0", "initial.keas_kt=300.0", "initial.gamma_deg=-20.0", "initial.phi_deg=0.0")
 """The shipped ``approach`` scenario's start (on the 20 deg outer glideslope at 10,000 ft)."""
@@ -56,9 +59,6 @@ class Param:
 def _spaces() -> dict[str, tuple[Param, ...]]:
     """The search spaces, each starting from the shipped autopilot's values (one definition: the
     SMC/SMDO's SmcConfig defaults, the PID's TUNED_* factors)."""
-    from flightctl.control import pid as P
-    from flightctl.control.smc_autopilot import SmcConfig
-
     smc, low = SmcConfig(), P.TUNED_LOW_SPEED_GAIN_SCALES
     return {
         # SMC/SMDO: the outer and inner sliding-surface gains of the pitch and roll channels, the pitch
@@ -87,17 +87,13 @@ PID_GAIN_NAMES = ("kn", "ki", "kq", "kphi", "kp")
 def make(controller: str, values: dict[str, float]):
     """An autopilot with the given free parameters (the others at their defaults)."""
     if controller == "smc":
-        from flightctl.control.smc_autopilot import SmcAutopilot, SmcConfig
-
         return SmcAutopilot(SmcConfig(**values))
     if controller == "pid":
-        from flightctl.control.pid import PidAutopilot
-
         full = {p.name: p.default for p in SPACES["pid"]} | dict(values)  # unnamed: the shipped values
         gains = {k: v for k, v in full.items() if k in PID_GAIN_NAMES}
         low = {k[:-4]: v for k, v in full.items() if k.endswith("_low") and k[:-4] in PID_GAIN_NAMES}
         other = {k: v for k, v in full.items() if k not in PID_GAIN_NAMES and not k.endswith("_low")}
-        return PidAutopilot(gain_scales=gains, low_speed_gain_scales=low, **other)
+        return P.PidAutopilot(gain_scales=gains, low_speed_gain_scales=low, **other)
     raise ValueError(f"tuning: controller {controller!r} has no parameter space; allowed: {', '.join(SPACES)}")
 
 
